@@ -139,6 +139,19 @@ pub enum Error {
     /// The post-processing in `liftfeat-core` rejected its input.
     #[error("post-processing: {0}")]
     Core(#[from] liftfeat_core::Error),
+    /// An evaluation file (dataset layout, pairs list, pose file) is missing
+    /// or malformed.
+    #[error("{}: {reason}", .path.display())]
+    EvalData {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong and what was expected.
+        reason: String,
+    },
+    /// The inputs of an evaluation metric do not fit together (lengths,
+    /// too few poses, non-finite values).
+    #[error("evaluation: {0}")]
+    Eval(String),
     /// A thread pool for the network could not be created.
     #[error("cannot create a {threads}-thread pool: {reason}")]
     ThreadPool {

@@ -27,6 +27,7 @@
 //! | `postprocess` | calls into `liftfeat-core`: detection, sampling, quantization |
 //! | [`extract`], [`features`] | the pipeline and its output |
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |
+//! | [`eval`] | benchmark layouts (HPatches, pose pairs, KITTI poses) and their metrics |
 //!
 //! # Threads
 //! [`Model`] and [`Extractor`] are `Send`; each runs one frame at a time.
@@ -42,6 +43,7 @@
 #[cfg(feature = "embedded-model")]
 mod embedded;
 pub mod error;
+pub mod eval;
 pub mod extract;
 pub mod features;
 pub mod image;
