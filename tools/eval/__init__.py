@@ -1,0 +1,1 @@
+"""Evaluation sets in standard layouts and the peer comparison (issue 5)."""
