@@ -154,6 +154,8 @@ def main(argv=None) -> int:
                 ensure_fetched(rows, args.photos_dir)
         hp = args.out / "hpatches"
         real = write_real_homographies(args.eval_dir, hp)
+        if not real and not stereo_sources(args.eval_dir):
+            raise FileNotFoundError(f"no evaluation files under {args.eval_dir} (python -m tools.data.fetch --eval)")
         synth = write_synthetic(load_photos(rows, args.photos_dir), hp, args.count, args.size,
                                 args.seed) if args.count else []
         n_pairs = write_pairs(args.eval_dir, args.out / "pairs")

@@ -13,6 +13,8 @@ infinity (LoFTR's code uses 90 degrees; counted as a failure either way).
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
@@ -92,6 +94,8 @@ def pose_error(r: np.ndarray, t: np.ndarray, t_0to1: np.ndarray) -> float:
     r_gt, t_gt = t_0to1[:3, :3], t_0to1[:3, 3]
     r_err = float(np.degrees(np.arccos(np.clip((np.trace(r.T @ r_gt) - 1) / 2, -1.0, 1.0))))
     t_err = angle_deg(t, t_gt)
+    if not math.isfinite(t_err):
+        return FAILED
     return max(r_err, min(t_err, 180.0 - t_err))
 
 

@@ -1,0 +1,79 @@
+"""Shared estimators and metrics against hand-computed values and exact synthetic scenes."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from tools.eval import metrics
+
+
+def _rot(axis, deg):
+    r, _ = cv2.Rodrigues(np.asarray(axis, np.float64) / np.linalg.norm(axis) * np.deg2rad(deg))
+    return r
+
+
+def test_corner_error_by_hand():
+    shift = np.array([[1.0, 0, 3], [0, 1, 4], [0, 0, 1]])
+    assert metrics.corner_error(shift, np.eye(3), (640, 480)) == pytest.approx(5.0)
+    # scaling by 2 about the origin: corners move by 0, w, sqrt(w^2+h^2), h
+    scale = np.diag([2.0, 2.0, 1.0])
+    assert metrics.corner_error(scale, np.eye(3), (30, 40)) == pytest.approx((0 + 30 + 50 + 40) / 4)
+    assert metrics.corner_error(None, np.eye(3), (8, 8)) == math.inf
+    assert metrics.corner_error(np.full((3, 3), np.nan), np.eye(3), (8, 8)) == math.inf
+
+
+def test_mha_by_hand():
+    got = metrics.mha([1.0, 4.0, 6.0, math.inf])
+    assert got == {"mha@3": 0.25, "mha@5": 0.5, "mha@7": 0.75}
+    assert math.isnan(metrics.mha([])["mha@3"])
+
+
+def test_homography_recovered_with_outliers():
+    rng = np.random.default_rng(1)
+    h = np.array([[0.9, 0.1, 20], [-0.05, 1.1, -10], [1e-4, -2e-4, 1]])
+    p0 = rng.uniform(0, 640, (200, 2))
+    p1 = cv2.perspectiveTransform(p0.reshape(-1, 1, 2), h).reshape(-1, 2)
+    p1[:60] = rng.uniform(0, 640, (60, 2))
+    est = metrics.estimate_homography(p0, p1)
+    assert metrics.corner_error(est, h, (640, 480)) < 0.01
+    assert metrics.estimate_homography(p0[:3], p1[:3]) is None
+
+
+def test_pose_error_by_hand():
+    t_gt = np.eye(4)
+    t_gt[:3, 3] = [1.0, 0, 0]
+    assert metrics.pose_error(_rot([0, 0, 1], 10), np.array([1.0, 0, 0]), t_gt) == pytest.approx(10.0)
+    assert metrics.pose_error(np.eye(3), np.array([-2.0, 0, 0]), t_gt) == pytest.approx(0.0, abs=1e-9)
+    assert metrics.pose_error(np.eye(3), np.array([0.0, 1, 0]), t_gt) == pytest.approx(90.0)
+    assert metrics.pose_error(np.eye(3), np.zeros(3), t_gt) == math.inf
+
+
+def test_pose_recovered_from_a_synthetic_scene():
+    rng = np.random.default_rng(2)
+    k0 = np.array([[500.0, 0, 320], [0, 500, 240], [0, 0, 1]])
+    k1 = np.array([[520.0, 0, 330], [0, 520, 235], [0, 0, 1]])
+    r = _rot([0.2, 1, 0.1], 8)
+    t = np.array([-0.5, 0.05, 0.1])
+    x0 = np.stack([rng.uniform(-2, 2, 300), rng.uniform(-1.5, 1.5, 300), rng.uniform(4, 8, 300)], axis=1)
+    x1 = x0 @ r.T + t
+    p0 = (x0 / x0[:, 2:]) @ k0.T
+    p1 = (x1 / x1[:, 2:]) @ k1.T
+    p1 = p1[:, :2] + rng.normal(0, 0.2, (300, 2))
+    p1[:50] = rng.uniform(0, 640, (50, 2))
+    r_est, t_est, inliers = metrics.estimate_pose(p0[:, :2], p1, k0, k1)
+    t_gt = np.eye(4)
+    t_gt[:3, :3], t_gt[:3, 3] = r, t
+    assert metrics.pose_error(r_est, t_est, t_gt) < 1.0
+    assert inliers >= 200
+    assert metrics.estimate_pose(p0[:4, :2], p1[:4], k0, k1) is None
+
+
+def test_auc_by_hand():
+    # recall curve (0,0), (0,0.5), (10,1): area up to 5 is 2.5 -> 0.5
+    assert metrics.auc([0.0, 10.0])["auc@5"] == pytest.approx(0.5)
+    # one perfect pair and one failure: half the area at every threshold
+    assert metrics.auc([0.0, math.inf]) == pytest.approx({"auc@5": 0.5, "auc@10": 0.5, "auc@20": 0.5})
+    assert metrics.auc([math.inf, math.inf])["auc@20"] == 0.0
+    assert math.isnan(metrics.auc([])["auc@5"])
