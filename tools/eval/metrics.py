@@ -26,6 +26,8 @@ H_THRESHOLD_PX, H_CONFIDENCE, MAX_ITERATIONS = 3.0, 0.999, 10_000
 E_THRESHOLD_PX, E_CONFIDENCE = 1.0, 0.99999
 #: Minimum correspondences of the minimal solvers.
 MIN_H_POINTS, MIN_E_POINTS = 4, 5
+#: Epipolar distance (pixels) under which a match counts as correct for the precision.
+EPIPOLAR_PX = 1.0
 #: MHA thresholds (pixels) and pose AUC thresholds (degrees).
 MHA_PX = (3, 5, 7)
 AUC_DEG = (5, 10, 20)
@@ -97,6 +99,32 @@ def pose_error(r: np.ndarray, t: np.ndarray, t_0to1: np.ndarray) -> float:
     if not math.isfinite(t_err):
         return FAILED
     return max(r_err, min(t_err, 180.0 - t_err))
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]], np.float64)
+
+
+def epipolar_precision(p0: np.ndarray, p1: np.ndarray, k0: np.ndarray, k1: np.ndarray,
+                       t_0to1: np.ndarray, threshold_px: float = EPIPOLAR_PX) -> float:
+    """Fraction of matches within threshold_px of the true epipolar lines in both images.
+
+    Distances are point-to-line in normalised coordinates times the mean focal;
+    the larger of the two images' distances is used. No matches: 0. For a
+    rectified pair this is the fraction of matches on the same row; it does not
+    check the disparity.
+    """
+    if len(p0) == 0:
+        return 0.0
+    e = _skew(t_0to1[:3, 3]) @ t_0to1[:3, :3]
+    x0 = np.concatenate([_normalise(p0, k0), np.ones((len(p0), 1))], axis=1)
+    x1 = np.concatenate([_normalise(p1, k1), np.ones((len(p1), 1))], axis=1)
+    l1, l0 = x0 @ e.T, x1 @ e
+    num = np.abs((x1 * l1).sum(axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.maximum(num / np.hypot(l1[:, 0], l1[:, 1]), num / np.hypot(l0[:, 0], l0[:, 1]))
+    f = np.mean([k0[0, 0], k0[1, 1], k1[0, 0], k1[1, 1]])
+    return float(np.mean(np.nan_to_num(d * f, nan=np.inf) <= threshold_px))
 
 
 def auc(errors, thresholds=AUC_DEG) -> dict:

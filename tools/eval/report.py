@@ -37,10 +37,10 @@ def hpatches_table(summary: dict) -> list[str]:
 
 
 def pose_table(summary: dict) -> list[str]:
-    """Rows (group, method): AUC@5/10/20, median pose error, matches, inliers."""
+    """Rows (group, method): AUC@5/10/20, median pose error, matches, inliers, epipolar precision."""
     lines = ["| pairs (pose) | n | method | " + " | ".join(f"AUC@{t}°" for t in AUC_DEG)
-             + " | median err (°) | mean matches | mean inliers |",
-             "|---|---|---|" + "---|" * len(AUC_DEG) + "---|---|---|"]
+             + " | median err (°) | mean matches | mean inliers | epipolar precision @1px |",
+             "|---|---|---|" + "---|" * len(AUC_DEG) + "---|---|---|---|"]
     groups = sorted({g for s in summary.values() for g in s}, key=lambda g: (g != "all", g))
     for g in groups:
         for m, s in summary.items():
@@ -49,7 +49,7 @@ def pose_table(summary: dict) -> list[str]:
                 lines.append(f"| {g} | {r['pairs']} | {m} | "
                              + " | ".join(_f(r[f"auc@{t}"], 3) for t in AUC_DEG)
                              + f" | {_f(r['median_error_deg'])} | {r['mean_matches']:.0f} "
-                             f"| {r['mean_inliers']:.0f} |")
+                             f"| {r['mean_inliers']:.0f} | {_f(r['epipolar_precision'])} |")
     return lines
 
 

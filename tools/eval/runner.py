@@ -99,7 +99,8 @@ def run_pose(store: FeatureStore, pairs: list[PosePair]) -> dict:
             est = metrics.estimate_pose(p0, p1, p.k0, p.k1)
             err = metrics.FAILED if est is None else metrics.pose_error(est[0], est[1], p.t_0to1)
             out[m].append({"pair": p.name, "group": Path(p.name).parent.name or ROOT_GROUP, "matches": len(p0),
-                           "inliers": 0 if est is None else est[2], "pose_error_deg": err})
+                           "inliers": 0 if est is None else est[2], "pose_error_deg": err,
+                           "epipolar_precision": metrics.epipolar_precision(p0, p1, p.k0, p.k1, p.t_0to1)})
         store.drop(p.image0)
         store.drop(p.image1)
     return out
@@ -137,5 +138,6 @@ def summarise_pose(records: list[dict]) -> dict:
         errs = [r["pose_error_deg"] for r in rs]
         out[g] = {"pairs": len(rs), **metrics.auc(errs), "median_error_deg": float(np.median(errs)),
                   "mean_matches": float(np.mean([r["matches"] for r in rs])),
-                  "mean_inliers": float(np.mean([r["inliers"] for r in rs]))}
+                  "mean_inliers": float(np.mean([r["inliers"] for r in rs])),
+                  "epipolar_precision": float(np.mean([r["epipolar_precision"] for r in rs]))}
     return out

@@ -77,3 +77,15 @@ def test_auc_by_hand():
     assert metrics.auc([0.0, math.inf]) == pytest.approx({"auc@5": 0.5, "auc@10": 0.5, "auc@20": 0.5})
     assert metrics.auc([math.inf, math.inf])["auc@20"] == 0.0
     assert math.isnan(metrics.auc([])["auc@5"])
+
+
+def test_epipolar_precision_by_hand():
+    k = np.array([[400.0, 0, 320], [0, 400, 240], [0, 0, 1]])
+    t = np.eye(4)
+    t[0, 3] = -0.1  # rectified pair: the epipolar lines are the rows
+    p0 = np.array([[100.0, 50], [200, 60], [300, 70], [400, 80]])
+    p1 = p0 - [[10, 0], [20, 0.5], [30, 2.0], [-5, -3.0]]
+    # rows off by 0, 0.5, 2 and 3 px: two of four within 1 px
+    assert metrics.epipolar_precision(p0, p1, k, k, t) == pytest.approx(0.5)
+    assert metrics.epipolar_precision(p0, p1, k, k, t, threshold_px=2.5) == pytest.approx(0.75)
+    assert metrics.epipolar_precision(p0[:0], p1[:0], k, k, t) == 0.0

@@ -48,10 +48,13 @@ def test_sift_on_tiny_sets_and_failures(tiny_sets, tmp_path):
 
 
 def test_pose_summary_groups_and_failures():
-    recs = [{"pair": "images/a/x", "group": "a", "matches": 10, "inliers": 8, "pose_error_deg": 0.0},
-            {"pair": "images/b/y", "group": "b", "matches": 2, "inliers": 0, "pose_error_deg": math.inf}]
+    recs = [{"pair": "images/a/x", "group": "a", "matches": 10, "inliers": 8, "pose_error_deg": 0.0,
+             "epipolar_precision": 0.75},
+            {"pair": "images/b/y", "group": "b", "matches": 2, "inliers": 0, "pose_error_deg": math.inf,
+             "epipolar_precision": 0.25}]
     s = runner.summarise_pose(recs)
     assert s["all"]["pairs"] == 2 and s["all"]["auc@5"] == pytest.approx(0.5)
+    assert s["all"]["epipolar_precision"] == pytest.approx(0.5)
     assert s["group a"]["auc@20"] == pytest.approx(1.0) and s["group b"]["auc@5"] == 0.0
     lines = report.pose_table({"m": s})
     assert any(line.startswith("| all | 2 | m | 0.500") for line in lines)
@@ -83,3 +86,39 @@ def test_rust_cli_is_run_with_json(tmp_path):
     bad = rust_cli.run(fake, "hpatches", tmp_path, [])
     assert "exit 3" in bad["error"]
     assert "could not run" in rust_cli.run(tmp_path / "missing", "pairs", tmp_path, [])["error"]
+
+
+def _two_plane_pair(tmp_path):
+    """Image 0: a texture on two fronto-parallel planes (left half at 4 m, right half at 8 m);
+    image 1: the view after a known motion, rendered by the plane-induced homographies."""
+    w, h = 320, 240
+    k = np.array([[300.0, 0, w / 2], [0, 300, h / 2], [0, 0, 1]])
+    rot, _ = cv2.Rodrigues(np.array([0.0, np.deg2rad(4), 0.0]))
+    t = np.array([-1.0, 0.1, 0.0])
+    img0 = _photo(5)[:h, :w]
+    img1 = np.zeros_like(img0)
+    for depth, cols in ((8.0, slice(w // 2, w)), (4.0, slice(0, w // 2))):
+        hom = k @ (rot + np.outer(t, [0, 0, 1.0]) / depth) @ np.linalg.inv(k)
+        part = np.zeros_like(img0)
+        part[:, cols] = img0[:, cols]
+        mask = np.zeros((h, w), np.uint8)
+        mask[:, cols] = 255
+        warped, wmask = cv2.warpPerspective(part, hom, (w, h)), cv2.warpPerspective(mask, hom, (w, h))
+        img1[wmask > 128] = warped[wmask > 128]
+    cv2.imwrite(str(tmp_path / "a0.png"), img0)
+    cv2.imwrite(str(tmp_path / "a1.png"), img1)
+    t_0to1 = np.eye(4)
+    t_0to1[:3, :3], t_0to1[:3, 3] = rot, t
+    (tmp_path / "pairs.txt").write_text(layouts.pair_line("a0.png", "a1.png", k, k, t_0to1) + "\n")
+    return tmp_path / "pairs.txt"
+
+
+def test_sift_pose_on_a_two_plane_scene(tmp_path):
+    pairs = _two_plane_pair(tmp_path)
+    out = tmp_path / "out"
+    assert peers.main(["--pairs", str(pairs), "--out", str(out), "--methods", "sift"]) == 0
+    res = json.loads((out / peers.RESULTS_JSON).read_text())
+    (rec,) = res["pose"]["pairs"]["sift"]
+    assert float(rec["pose_error_deg"]) < 2.0 and rec["inliers"] > 50
+    assert rec["epipolar_precision"] > 0.5
+    assert res["pose"]["summary"]["sift"]["all"]["auc@20"] > 0.9
