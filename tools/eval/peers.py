@@ -23,9 +23,9 @@ from pathlib import Path
 
 import cv2
 
-from . import layouts, metrics, plot, report, runner, rust_cli
 from tools.train.peers import TOP_K
 
+from . import layouts, metrics, plot, report, runner, rust_cli
 from .extractors import DEFAULT_CHECKPOINT, METHODS, make_extractors
 
 #: Output file names.

@@ -21,6 +21,8 @@ SAMPLES = 101
 COLOURS = ((0, 140, 255), (60, 160, 60), (200, 80, 40), (40, 40, 220), (150, 60, 150), (90, 90, 90))
 #: Font settings.
 FONT, FONT_SCALE, TICKS = cv2.FONT_HERSHEY_SIMPLEX, 0.4, 5
+#: Legend box width, row height and padding.
+LEGEND_W, LEGEND_ROW, LEGEND_PAD = 130, 15, 6
 WHITE, BLACK, GRID = (255, 255, 255), (0, 0, 0), (225, 225, 225)
 
 
@@ -48,11 +50,18 @@ def _panel(title: str, xlabel: str, max_t: float, curves: dict) -> np.ndarray:
     cv2.putText(img, title, (x0, MARGIN_T - 10), FONT, FONT_SCALE * 1.2, BLACK, 1, cv2.LINE_AA)
     cv2.putText(img, xlabel, ((x0 + x1) // 2 - 40, PANEL_H - 8), FONT, FONT_SCALE, BLACK, 1, cv2.LINE_AA)
     for n, (name, errors) in enumerate(curves.items()):
-        colour = COLOURS[n % len(COLOURS)]
         t, v = recall_curve(errors, max_t)
         pts = np.array([px(a, b) for a, b in zip(t, v)], np.int32)
-        cv2.polylines(img, [pts], False, colour, 2, cv2.LINE_AA)
-        cv2.putText(img, name, (x0 + 8, y1 + 16 + 15 * n), FONT, FONT_SCALE, colour, 1, cv2.LINE_AA)
+        cv2.polylines(img, [pts], False, COLOURS[n % len(COLOURS)], 2, cv2.LINE_AA)
+    # legend in a white box at the lower right
+    top = y0 - LEGEND_ROW * len(curves) - LEGEND_PAD
+    cv2.rectangle(img, (x1 - LEGEND_W, top), (x1 - LEGEND_PAD, y0 - LEGEND_PAD), WHITE, -1)
+    cv2.rectangle(img, (x1 - LEGEND_W, top), (x1 - LEGEND_PAD, y0 - LEGEND_PAD), GRID, 1)
+    for n, name in enumerate(curves):
+        y = top + LEGEND_ROW * (n + 1)
+        colour = COLOURS[n % len(COLOURS)]
+        cv2.line(img, (x1 - LEGEND_W + 6, y - 4), (x1 - LEGEND_W + 22, y - 4), colour, 2, cv2.LINE_AA)
+        cv2.putText(img, name, (x1 - LEGEND_W + 28, y), FONT, FONT_SCALE, BLACK, 1, cv2.LINE_AA)
     return img
 
 
@@ -74,3 +83,19 @@ def plot(results: dict, path: Path) -> Path:
     if not cv2.imwrite(str(path), np.hstack(panels)):
         raise OSError(f"could not write {path}")
     return path
+
+
+def main(argv=None) -> int:
+    """Redraw the curves of a results.json: ``python -m tools.eval.plot RESULTS_JSON OUT_PNG``."""
+    import argparse
+    import json
+    p = argparse.ArgumentParser(description=main.__doc__)
+    p.add_argument("results", type=Path)
+    p.add_argument("png", type=Path)
+    args = p.parse_args(argv)
+    plot(json.loads(args.results.read_text()), args.png)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
