@@ -21,16 +21,33 @@ CLI_TIMEOUT_S = 3600
 SPLIT_WORDS = {"i": ("illum",), "v": ("view",)}
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _threshold_pairs(value) -> bool:
+    """A list of [threshold, value] pairs, as in ``"mha": [[3, 0.5], [5, 0.7]]``."""
+    return (isinstance(value, list) and bool(value)
+            and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in value))
+
+
 def flatten(value, prefix: str = "") -> dict[str, float]:
-    """{'a.b.c': number} of every numeric leaf of a JSON value."""
+    """{'a.b.c': number} of every numeric leaf of a JSON value.
+
+    A list of [threshold, value] pairs becomes leaves named by the threshold
+    (``mha.3``); other list items are named ``[i]``.
+    """
     out = {}
     if isinstance(value, dict):
         for k, v in value.items():
             out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+    elif _threshold_pairs(value):
+        for t, v in value:
+            out[f"{prefix}.{t:g}"] = float(v)
     elif isinstance(value, list):
         for i, v in enumerate(value):
             out.update(flatten(v, f"{prefix}[{i}]"))
-    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+    elif _is_number(value):
         out[prefix] = float(value)
     return out
 

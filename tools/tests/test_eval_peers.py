@@ -74,6 +74,14 @@ def test_rust_cli_numbers_are_picked(tmp_path):
     assert picked == {"i MHA@3": 0.5, "i MHA@5": 0.75, "i MHA@7": 1.0, "v MHA@3": 0.25}
     assert rust_cli.picked_numbers("pairs", {"auc": {"auc@5": 0.1, "auc@10": 0.2, "auc@20": 0.3}}) == {
         "AUC@5": 0.1, "AUC@10": 0.2, "AUC@20": 0.3}
+    # [threshold, value] lists; curves under other keys are not taken for the headline
+    listed = {"illumination": {"mha": [[3.0, 0.1], [5.0, 0.2], [7.0, 0.3]], "curve": [[3.0, 0.9]]},
+              "viewpoint": {"curve": [[3.0, 0.8]], "mha": [[3.0, 0.4], [5.0, 0.5], [7.0, 0.6]]},
+              "pairs": [{"sequence": "v_x", "corner_error": None}]}
+    assert rust_cli.picked_numbers("hpatches", listed) == {
+        "i MHA@3": 0.1, "i MHA@5": 0.2, "i MHA@7": 0.3, "v MHA@3": 0.4, "v MHA@5": 0.5, "v MHA@7": 0.6}
+    auc = {"auc": [[5.0, 0.1], [10.0, 0.2], [20.0, 0.3]], "recall": [[5.0, 0.9]]}
+    assert rust_cli.picked_numbers("pairs", auc) == {"AUC@5": 0.1, "AUC@10": 0.2, "AUC@20": 0.3}
 
 
 def test_rust_cli_is_run_with_json(tmp_path):
