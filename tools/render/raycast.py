@@ -61,9 +61,15 @@ def _rays(k: np.ndarray, n: int, axis: int, s: int) -> np.ndarray:
     return (px - k[axis, 2]) / k[axis, axis]
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross is slow for single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _plane_coords(o, eu, ev, x, y):
     """Camera z and rectangle coordinates (a, b) of the rays (x, y, 1) hitting a plane."""
-    n = np.cross(eu, ev)
+    n = _cross(eu, ev)
     with np.errstate(divide="ignore", invalid="ignore"):
         z = (n @ o) / (n[0] * x + n[1] * y + n[2])
         a = (z * (eu[0] * x + eu[1] * y + eu[2]) - o @ eu) / (eu @ eu)
@@ -111,7 +117,7 @@ def render_layers(scene: Scene, k: np.ndarray, t: np.ndarray, size: tuple[int, i
     ids = np.full((h * s, w * s), -1, np.int32)
     cams = list(_camera_quads(scene, t))
     for qi, (o, eu, ev) in enumerate(cams):
-        if abs(np.cross(eu, ev) @ o) < EDGE_ON:
+        if abs(_cross(eu, ev) @ o) < EDGE_ON:
             continue
         win = _window(np.stack([o, o + eu, o + eu + ev, o + ev]), xs, ys)
         if win is None:
