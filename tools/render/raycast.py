@@ -77,6 +77,26 @@ def _plane_coords(o, eu, ev, x, y):
     return z, a, b
 
 
+def _visit(o, eu, ev, x, y, zw, iw, qi) -> None:
+    """Z-buffer one rectangle into the window views `zw` / `iw` (rays x: cols, y: rows).
+
+    The per-ray terms are split into a column part and a row part so that
+    each full-window array costs one broadcast add.
+    """
+    n = _cross(eu, ev)
+    inv_u, inv_v = 1.0 / (eu @ eu), 1.0 / (ev @ ev)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = (n @ o) / ((n[0] * x + n[2])[None, :] + (n[1] * y)[:, None])
+        a = z * ((eu[0] * inv_u * x + eu[2] * inv_u)[None, :] + (eu[1] * inv_u * y)[:, None])
+        a -= (o @ eu) * inv_u
+        hit = (z > NEAR) & (z < zw) & (a >= 0) & (a <= 1)
+        b = z * ((ev[0] * inv_v * x + ev[2] * inv_v)[None, :] + (ev[1] * inv_v * y)[:, None])
+        b -= (o @ ev) * inv_v
+    hit &= (b >= 0) & (b <= 1)
+    zw[hit] = z[hit]
+    iw[hit] = qi
+
+
 def _window(corners: np.ndarray, xs: np.ndarray, ys: np.ndarray):
     """Index ranges (r0, r1, c0, c1) covering the projection of the corners, or None."""
     z = corners[:, 2]
@@ -123,11 +143,7 @@ def render_layers(scene: Scene, k: np.ndarray, t: np.ndarray, size: tuple[int, i
         if win is None:
             continue
         r0, r1, c0, c1 = win
-        z, a, b = _plane_coords(o, eu, ev, xs[None, c0:c1], ys[r0:r1, None])
-        zw = zbuf[r0:r1, c0:c1]
-        hit = (z > NEAR) & (a >= 0) & (a <= 1) & (b >= 0) & (b <= 1) & (z < zw)
-        zw[hit] = z[hit]
-        ids[r0:r1, c0:c1][hit] = qi
+        _visit(o, eu, ev, xs[c0:c1], ys[r0:r1], zbuf[r0:r1, c0:c1], ids[r0:r1, c0:c1], qi)
     img = _shade(scene, t, cams, ids, xs, ys, k, s)
     mid = s // 2
     image = img.reshape(h, s, w, s).mean(axis=(1, 3))
