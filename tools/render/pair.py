@@ -2,9 +2,12 @@
 
 Normal labels come from the rendered depth through
 `tools.train.normals.normals_from_depth` (MODEL.md section 6), the same
-function a user applies to their own depth maps. Note that this formula
-mixes depth units and pixels: its normals depend on the scale of the depth
-(see `depth_scale`).
+function a user applies to their own depth maps. This formula mixes depth
+units and pixels, so its normals depend on the scale of the depth: on metric
+depth it makes most surfaces look fronto-parallel. `label_input="log"` feeds
+it (f / 2) log Z instead, whose finite differences equal those of the true
+normal at the principal point (Z ~ f / 2 locally); `surface.geometric_normals`
+gives the exact normals of the rendered rectangles for comparison.
 """
 
 from __future__ import annotations
@@ -15,8 +18,8 @@ import numpy as np
 
 from .camera import DEFAULT_SIZE, PoseConfig, random_pose_pair
 from .correspond import correspondences
-from .raycast import render
-from .scenes import SceneConfig, random_scene
+from .raycast import render_layers, to_uint8
+from .scenes import Scene, SceneConfig, random_scene
 from .textures import Texture
 
 #: Side of a descriptor / keypoint cell in pixels (1/8 resolution).
@@ -33,7 +36,8 @@ class RenderedPair:
 
     image0/1: uint8 H x W; depth0/1: float32 camera z (inf = background);
     k: 3x3; t0/t1: world -> camera; xy01 / valid01: view 0 -> view 1 (and
-    xy10 / valid10 back); normals0/1: 3 x H x W labels with masks nvalid0/1.
+    xy10 / valid10 back); normals0/1: 3 x H x W labels with masks nvalid0/1;
+    quad0/1: visible-rectangle maps of `scene` (for `surface.geometric_normals`).
     """
 
     image0: np.ndarray
@@ -51,6 +55,9 @@ class RenderedPair:
     nvalid0: np.ndarray
     normals1: np.ndarray
     nvalid1: np.ndarray
+    quad0: np.ndarray
+    quad1: np.ndarray
+    scene: Scene
 
     @property
     def overlap(self) -> float:
@@ -58,43 +65,70 @@ class RenderedPair:
         return float(self.valid01.mean())
 
 
-def normal_labels(depth: np.ndarray, depth_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """`normals_from_depth(depth * depth_scale)`: unit normals 3 x H x W and mask."""
+#: Inputs of the finite-difference normal labels (`normal_labels`).
+LABEL_INPUTS = ("depth", "log")
+
+
+def normal_labels(depth: np.ndarray, depth_scale: float = 1.0, label_input: str = "depth",
+                  focal: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals 3 x H x W and mask from `tools.train.normals.normals_from_depth`.
+
+    label_input "depth": of `depth * depth_scale`; "log": of
+    `(focal / 2) * log(depth)` (non-positive / non-finite depth stays invalid).
+
+    Raises:
+        ValueError: unknown `label_input`.
+    """
     from tools.train.normals import normals_from_depth
 
-    with np.errstate(invalid="ignore"):
-        return normals_from_depth(np.asarray(depth, np.float64) * depth_scale)
+    if label_input not in LABEL_INPUTS:
+        raise ValueError(f"label_input must be one of {LABEL_INPUTS}, got {label_input!r}")
+    z = np.asarray(depth, np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if label_input == "log":
+            z = np.where(np.isfinite(z) & (z > 0), 0.5 * focal * np.log(z), np.nan)
+            # normals_from_depth needs values > 0: shift (differences are unchanged).
+            finite = np.isfinite(z)
+            if finite.any():
+                z = z - z[finite].min() + 1.0
+        else:
+            z = z * depth_scale
+        return normals_from_depth(z)
 
 
 def random_pair(rng: np.random.Generator, textures: list[Texture],
                 size: tuple[int, int] = DEFAULT_SIZE, min_overlap: float = MIN_OVERLAP,
-                supersample: int = 1, depth_scale: float = 1.0,
+                supersample: int = 1, depth_scale: float = 1.0, label_input: str = "depth",
                 scene_cfg: SceneConfig = SceneConfig(),
                 pose_cfg: PoseConfig = PoseConfig()) -> RenderedPair:
     """Render a random scene from a random pose pair with at least `min_overlap`.
 
     After `MAX_TRIES` draws the pair with the largest overlap is returned.
+    Normal labels: `normal_labels(depth, depth_scale, label_input, fx)`.
 
     Raises:
-        ValueError: no textures, or a bad size / supersample.
+        ValueError: no textures, a bad size / supersample, or unknown label_input.
     """
     best = None
     for _ in range(MAX_TRIES):
         scene = random_scene(rng, textures, scene_cfg)
         k, t0, t1 = random_pose_pair(rng, scene, size, pose_cfg)
-        im0, d0 = render(scene, k, t0, size, supersample)
-        im1, d1 = render(scene, k, t1, size, supersample)
-        xy01, v01 = correspondences(d0, k, t0, t1, d1)
-        cand = (im0, im1, d0, d1, k, t0, t1, xy01, v01)
+        l0 = render_layers(scene, k, t0, size, supersample)
+        l1 = render_layers(scene, k, t1, size, supersample)
+        xy01, v01 = correspondences(l0.depth, k, t0, t1, l1.depth)
+        cand = (scene, l0, l1, k, t0, t1, xy01, v01)
         if best is None or v01.mean() > best[-1].mean():
             best = cand
         if v01.mean() >= min_overlap:
             break
-    im0, im1, d0, d1, k, t0, t1, xy01, v01 = best
+    scene, l0, l1, k, t0, t1, xy01, v01 = best
+    d0, d1 = l0.depth, l1.depth
     xy10, v10 = correspondences(d1, k, t1, t0, d0)
-    n0, m0 = normal_labels(d0, depth_scale)
-    n1, m1 = normal_labels(d1, depth_scale)
-    return RenderedPair(im0, im1, d0, d1, k, t0, t1, xy01, v01, xy10, v10, n0, m0, n1, m1)
+    n0, m0 = normal_labels(d0, depth_scale, label_input, k[0, 0])
+    n1, m1 = normal_labels(d1, depth_scale, label_input, k[0, 0])
+    return RenderedPair(to_uint8(l0.image), to_uint8(l1.image), d0, d1, k, t0, t1,
+                        xy01, v01, xy10, v10, n0, m0, n1, m1, l0.quad, l1.quad, scene)
+
 
 
 def _cells_of(xy: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

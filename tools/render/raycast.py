@@ -191,5 +191,9 @@ def render(scene: Scene, k: np.ndarray, t: np.ndarray, size: tuple[int, int],
             T not a finite 4x4, size outside 1..MAX_SIDE, supersample even or < 1.
     """
     layers = render_layers(scene, k, t, size, supersample)
-    image = np.clip(np.rint(layers.image * PIXEL_MAX), 0, PIXEL_MAX).astype(np.uint8)
-    return image, layers.depth
+    return to_uint8(layers.image), layers.depth
+
+
+def to_uint8(image: np.ndarray) -> np.ndarray:
+    """A [0, 1] float image as rounded uint8."""
+    return np.clip(np.rint(image * PIXEL_MAX), 0, PIXEL_MAX).astype(np.uint8)

@@ -10,6 +10,7 @@ from tools.render.correspond import correspondences  # noqa: E402
 from tools.render.pair import cell_matches, normal_labels, random_pair  # noqa: E402
 from tools.render.raycast import render, render_layers  # noqa: E402
 from tools.render.scenes import Scene, make_quad, random_scene  # noqa: E402
+from tools.render.surface import geometric_normals  # noqa: E402
 from tools.render.textures import make_texture  # noqa: E402
 
 SIZE = (96, 72)
@@ -159,10 +160,26 @@ def test_rendered_plane_normals_match_the_analytic_finite_difference_normal():
     cos = np.clip(np.sum(normals * ref, axis=0)[ok], -1, 1)
     assert np.degrees(np.arccos(cos)).max() < 0.05
     assert np.all(normals[0][ok] < 0)
-    # The formula is not scale-free: metric depth makes the tilt look small.
+    # The formula is not scale-free: metric depth makes the 35 deg tilt look small.
     tilt = np.degrees(np.arccos(normals[2][ok])).mean()
     tilt_scaled = np.degrees(np.arccos(normal_labels(depth, K[0, 0])[0][2][ok])).mean()
     assert tilt < 5.0 < tilt_scaled
+
+
+def test_geometric_normals_and_log_depth_labels_match_the_true_plane_normal():
+    pytest.importorskip("torch")
+    a = np.deg2rad(35.0)
+    n = np.array([-np.sin(a), 0.0, np.cos(a)])
+    eu = np.array([np.cos(a), 0.0, np.sin(a)]) * 20.0
+    ev = np.array([0.0, -20.0, 0.0])
+    scene = _plane_scene([make_quad(n * 3.0 - eu / 2 - ev / 2, eu, ev, 0, (0, 0, 128, 128))])
+    layers = render_layers(scene, K, IDENTITY, SIZE)
+    geo, ok = geometric_normals(scene, IDENTITY, layers.quad)
+    assert ok.all() and np.allclose(geo.reshape(3, -1).T, n, atol=1e-6)
+    labels, _ = normal_labels(layers.depth, label_input="log", focal=K[0, 0])
+    # (f / 2) log Z has the true normal's finite differences at the principal point.
+    centre = labels[:, int(K[1, 2]), int(K[0, 2])]
+    assert np.degrees(np.arccos(np.clip(centre @ n, -1, 1))) < 1.0
 
 
 def test_mip_mapping_removes_aliasing_of_a_fine_checkerboard():
