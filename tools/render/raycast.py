@@ -24,6 +24,8 @@ NEAR = 1e-3
 EDGE_ON = 1e-9
 #: Largest image side accepted (pixels, before supersampling).
 MAX_SIDE = 8192
+#: Largest number of (sub)pixel rays of one render.
+MAX_RAYS = 1 << 24
 
 
 @dataclass
@@ -52,6 +54,16 @@ def _check(k: np.ndarray, t: np.ndarray, size: tuple[int, int], supersample: int
         raise ValueError(f"size must be (width, height) in 1..{MAX_SIDE}, got {size}")
     if supersample < 1 or supersample % 2 == 0:
         raise ValueError(f"supersample must be odd and >= 1, got {supersample}")
+    if w * h * supersample ** 2 > MAX_RAYS:
+        raise ValueError(f"{w}x{h} with supersample {supersample} exceeds {MAX_RAYS} rays")
+
+
+def _check_scene(scene: Scene) -> None:
+    if any(not 0 <= q.texture < len(scene.textures) for q in scene.quads):
+        raise ValueError("a rectangle refers to a texture the scene does not have")
+    values = np.array([*np.ravel(scene.light), scene.ambient, scene.background], np.float64)
+    if not np.all(np.isfinite(values)) or not 0 <= scene.ambient <= 1:
+        raise ValueError("scene light, ambient (0..1) and background must be finite")
 
 
 def _rays(k: np.ndarray, n: int, axis: int, s: int) -> np.ndarray:
@@ -125,11 +137,13 @@ def render_layers(scene: Scene, k: np.ndarray, t: np.ndarray, size: tuple[int, i
     """Image, depth and visible-rectangle index of `scene` seen by (K, T) at `size` = (w, h).
 
     Raises:
-        ValueError: malformed K / T / size / supersample (see `render`).
+        ValueError: malformed K / T / size / supersample (see `render`), or a
+            scene with a missing texture or non-finite light / ambient / background.
     """
     k = np.asarray(k, np.float64)
     t = np.asarray(t, np.float64)
     _check(k, t, size, supersample)
+    _check_scene(scene)
     w, h = int(size[0]), int(size[1])
     s = int(supersample)
     xs, ys = _rays(k, w, 0, s), _rays(k, h, 1, s)
@@ -188,7 +202,8 @@ def render(scene: Scene, k: np.ndarray, t: np.ndarray, size: tuple[int, int],
 
     Raises:
         ValueError: K not [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0,
-            T not a finite 4x4, size outside 1..MAX_SIDE, supersample even or < 1.
+            T not a finite 4x4, size outside 1..MAX_SIDE, supersample even or < 1,
+            more than MAX_RAYS rays, or a malformed scene (see `render_layers`).
     """
     layers = render_layers(scene, k, t, size, supersample)
     return to_uint8(layers.image), layers.depth

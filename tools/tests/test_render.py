@@ -210,6 +210,10 @@ def test_bad_inputs_raise_clear_errors():
         render(scene, K * np.nan, IDENTITY, SIZE)
     with pytest.raises(ValueError, match="size"):
         render(scene, K, IDENTITY, (0, 10))
+    with pytest.raises(ValueError, match="rays"):
+        render(scene, K, IDENTITY, (8000, 8000))
+    with pytest.raises(ValueError, match="texture"):
+        render(_plane_scene([_wall(3.0, tex=3)]), K, IDENTITY, SIZE)
     with pytest.raises(ValueError, match="orthogonal"):
         make_quad([0, 0, 1], [1, 0, 0], [1, 1, 0], 0, (0, 0, 1, 1))
     with pytest.raises(ValueError, match="texture"):

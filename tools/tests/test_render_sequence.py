@@ -72,3 +72,32 @@ def test_fixture_frames_reproduce_when_the_textures_are_fetched():
                       SIZE, SUPERSAMPLE)
     committed = cv2.imread(str(FIXTURE / "000000.png"), cv2.IMREAD_GRAYSCALE)
     assert np.abs(image.astype(int) - committed).mean() < 0.5
+
+
+def test_exact_correspondences_of_the_corridor_give_the_poses_file_motion():
+    from tools.render.camera import centred_intrinsics
+    from tools.render.correspond import correspondences
+    from tools.render.raycast import render
+    from tools.render.sequence import HFOV_DEG
+    from tools.render.textures import make_texture
+
+    # Geometry does not depend on the texture content: flat stand-ins suffice.
+    flat = [make_texture(np.full((64, 64), 128, np.uint8)) for _ in FIXTURE_TEXTURES]
+    scene = corridor(np.random.default_rng(SEED), flat)
+    k = centred_intrinsics(SIZE, HFOV_DEG)
+    t0, t1 = trajectory(FRAMES)[:2]
+    _, d0 = render(scene, k, t0, SIZE)
+    _, d1 = render(scene, k, t1, SIZE)
+    xy1, valid = correspondences(d0, k, t0, t1, d1)
+    v, u = np.nonzero(valid)
+    pick = np.random.default_rng(0).choice(len(u), 500, replace=False)
+    p0 = np.stack([u[pick], v[pick]], 1).astype(np.float64)
+    p1 = xy1[v[pick], u[pick]].astype(np.float64)
+    cv2.setRNGSeed(0)
+    e, mask = cv2.findEssentialMat(p0, p1, k, cv2.RANSAC, 0.999, 0.1)
+    _, r, t, _ = cv2.recoverPose(e, p0, p1, k, mask=mask)
+    _, poses, _ = read_sequence(FIXTURE)
+    rel = np.linalg.inv(poses[1]) @ poses[0]
+    assert rotation_angle_deg(r.T @ rel[:3, :3]) < 0.05
+    t_gt = rel[:3, 3] / np.linalg.norm(rel[:3, 3])
+    assert np.degrees(np.arccos(np.clip(t.ravel() @ t_gt, -1, 1))) < 0.2
