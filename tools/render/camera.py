@@ -20,6 +20,9 @@ WORLD_UP = np.array([0.0, 1.0, 0.0])
 MIN_UP_SIN = 1e-3
 #: Draws of a camera position before accepting the last one.
 MAX_TRIES = 50
+#: Fallback pair when no draw succeeds: distance (in `min_distance` units) and baseline (m).
+FALLBACK_DISTANCE = 2.0
+FALLBACK_BASELINE = 0.1
 #: Default image size (width, height) of `random_pose_pair`.
 DEFAULT_SIZE = (256, 256)
 
@@ -138,5 +141,6 @@ def random_pose_pair(rng: np.random.Generator, scene: Scene,
         except ValueError:
             continue
         return k, t0, t1
-    eye = scene.focus + np.array([0.0, 0.0, -2.0 * cfg.min_distance])
-    return k, look_at(eye, scene.focus), look_at(eye + [0.1, 0.0, 0.0], scene.focus)
+    eye = scene.focus + np.array([0.0, 0.0, -FALLBACK_DISTANCE * cfg.min_distance])
+    return k, look_at(eye, scene.focus), look_at(eye + [FALLBACK_BASELINE, 0.0, 0.0],
+                                                 scene.focus)

@@ -167,6 +167,23 @@ class SceneConfig:
     panels: tuple[int, int] = (2, 4)
     #: Ambient share range of the shading.
     ambient: tuple[float, float] = (0.3, 0.7)
+    #: Objects stand within this fraction of the room half side.
+    spread: float = 0.7
+    #: Lift of the raised boxes (half of them), as a fraction of the wall height.
+    box_lift: tuple[float, float] = (0.0, 0.5)
+    #: Height of floating planes as a fraction of the wall height.
+    plane_height: tuple[float, float] = (0.3, 0.8)
+    #: Cameras stay within this fraction of the room half side, at least
+    #: `camera_floor` metres up and at most `camera_top` of the wall height.
+    camera_spread: float = 0.8
+    camera_floor: float = 0.3
+    camera_top: float = 0.8
+    #: Height of the look-at focus as a fraction of the wall height.
+    focus_height: tuple[float, float] = (0.2, 0.5)
+    #: Gray value range of the background (pixels that hit nothing).
+    background: tuple[float, float] = (0.2, 0.8)
+    #: Smallest upward component of the (unnormalised, Gaussian) light direction.
+    light_up: float = 0.5
 
 
 def random_scene(rng: np.random.Generator, textures: list[Texture],
@@ -214,8 +231,8 @@ def random_scene(rng: np.random.Generator, textures: list[Texture],
         size = rng.uniform(*cfg.box_side, size=3)
         rot = rotation(rng.uniform(0, 2 * np.pi), rng.uniform(-tilt, tilt) * rng.integers(2),
                        rng.uniform(-tilt, tilt) * rng.integers(2))
-        xz = rng.uniform(-0.7 * half, 0.7 * half, size=2)
-        lift = size[1] / 2 + rng.uniform(0.0, 0.5 * height) * rng.integers(2)
+        xz = rng.uniform(-cfg.spread * half, cfg.spread * half, size=2)
+        lift = size[1] / 2 + rng.uniform(*cfg.box_lift) * height * rng.integers(2)
         centre = np.array([xz[0], lift, xz[1]])
         ks = [pick() for _ in range(6)]
         dims = [(size[1], size[2]), (size[1], size[2]), (size[0], size[2]),
@@ -226,18 +243,19 @@ def random_scene(rng: np.random.Generator, textures: list[Texture],
         w, h = rng.uniform(*cfg.plane_side, size=2)
         rot = rotation(rng.uniform(0, 2 * np.pi), rng.uniform(-2 * tilt, 2 * tilt),
                        rng.uniform(-tilt, tilt))
-        centre = np.array([*rng.uniform(-0.7 * half, 0.7 * half, size=1),
-                           rng.uniform(0.3, 0.8) * height,
-                           *rng.uniform(-0.7 * half, 0.7 * half, size=1)])
+        centre = np.array([*rng.uniform(-cfg.spread * half, cfg.spread * half, size=1),
+                           rng.uniform(*cfg.plane_height) * height,
+                           *rng.uniform(-cfg.spread * half, cfg.spread * half, size=1)])
         u, v = rot[:, 0] * w, -rot[:, 1] * h
         k = pick()
         quads.append(make_quad(centre - u / 2 - v / 2, u, v, k, rect(k, w, h)))
 
     light = rng.normal(size=3)
-    light[1] = abs(light[1]) + 0.5
-    focus = np.array([0.0, rng.uniform(0.2, 0.5) * height, 0.0])
-    margin = 0.8 * half
-    camera_box = (np.array([-margin, 0.3, -margin]), np.array([margin, 0.8 * height, margin]))
+    light[1] = abs(light[1]) + cfg.light_up
+    focus = np.array([0.0, rng.uniform(*cfg.focus_height) * height, 0.0])
+    margin = cfg.camera_spread * half
+    camera_box = (np.array([-margin, cfg.camera_floor, -margin]),
+                  np.array([margin, cfg.camera_top * height, margin]))
     return Scene(quads, list(textures), light / np.linalg.norm(light),
-                 float(rng.uniform(*cfg.ambient)), float(rng.uniform(0.2, 0.8)),
+                 float(rng.uniform(*cfg.ambient)), float(rng.uniform(*cfg.background)),
                  focus, camera_box, solids)

@@ -50,6 +50,17 @@ LATERAL = 0.25
 HFOV_DEG = 62.0
 #: Sub-pixels per side for anti-aliasing.
 SUPERSAMPLE = 3
+#: Boxes along the walls: first position and spacing along the corridor, jitter,
+#: edge length range, distance of their centre from the wall and largest yaw (metres, radians).
+BOX_START = 2.0
+BOX_SPACING = 2.5
+BOX_JITTER = 0.5
+BOX_SIDE = (0.5, 1.0)
+BOX_WALL_GAP = 0.6
+BOX_MAX_YAW = 0.6
+#: Texture size of a box face (metres), and the background gray value.
+BOX_FACE_M = 1.0
+BACKGROUND = 0.5
 #: Light direction (towards the light) and ambient share.
 LIGHT = np.array([0.35, 0.85, -0.4])
 AMBIENT = 0.5
@@ -85,15 +96,16 @@ def corridor(rng: np.random.Generator, textures: list[Texture]) -> Scene:
     k = pick()
     quads.append(make_quad([HALF_WIDTH, HEIGHT, LENGTH], [-2 * HALF_WIDTH, 0, 0],
                            [0, -HEIGHT, 0], k, rect(k, 2 * HALF_WIDTH, HEIGHT)))
-    for z in np.arange(2.0, LENGTH - 1.0, 2.5):
+    for z in np.arange(BOX_START, LENGTH - BOX_START / 2, BOX_SPACING):
         side = 1.0 if rng.integers(2) else -1.0
-        size = rng.uniform(0.5, 1.0, size=3)
-        centre = [side * (HALF_WIDTH - 0.6), size[1] / 2, z + rng.uniform(-0.5, 0.5)]
+        size = rng.uniform(*BOX_SIDE, size=3)
+        centre = [side * (HALF_WIDTH - BOX_WALL_GAP), size[1] / 2,
+                  z + rng.uniform(-BOX_JITTER, BOX_JITTER)]
         ks = [pick() for _ in range(6)]
-        quads += box_quads(centre, size, rotation(rng.uniform(-0.6, 0.6)), ks,
-                           [rect(kk, 1.0, 1.0) for kk in ks])
+        quads += box_quads(centre, size, rotation(rng.uniform(-BOX_MAX_YAW, BOX_MAX_YAW)), ks,
+                           [rect(kk, BOX_FACE_M, BOX_FACE_M) for kk in ks])
     light = LIGHT / np.linalg.norm(LIGHT)
-    return Scene(quads, textures, light, AMBIENT, 0.5)
+    return Scene(quads, textures, light, AMBIENT, BACKGROUND)
 
 
 def trajectory(frames: int) -> list[np.ndarray]:

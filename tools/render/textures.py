@@ -16,6 +16,8 @@ import numpy as np
 
 #: Pyramid levels stop when the shorter side would drop below this (texels).
 MIN_LEVEL_SIDE = 4
+#: Footprints below this (texels) count as this (log2 stays finite).
+MIN_FOOTPRINT = 1e-12
 #: Pixel value scale of 8-bit images.
 PIXEL_MAX = 255.0
 
@@ -93,7 +95,7 @@ def sample(tex: Texture, s: np.ndarray, t: np.ndarray, footprint: np.ndarray) ->
     t = np.where(ok, t, 0.0)
     top = len(tex.levels) - 1
     with np.errstate(divide="ignore"):
-        lod = np.clip(np.log2(np.where(ok, np.maximum(footprint, 1e-12), 1.0)), 0.0, top)
+        lod = np.clip(np.log2(np.where(ok, np.maximum(footprint, MIN_FOOTPRINT), 1.0)), 0.0, top)
     base = np.minimum(lod.astype(np.int64), max(top - 1, 0))
     frac = (lod - base).astype(np.float32)
     out = np.zeros(s.shape, np.float32)
