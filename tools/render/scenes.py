@@ -4,7 +4,7 @@ World frame: metres, right-handed, y up (the camera module converts to the
 OpenCV camera frame). A rectangle is `origin + a * edge_u + b * edge_v` for
 a, b in [0, 1], with edge_u orthogonal to edge_v; its texture coordinates are
 `(s, t) = tex_rect[:2] + (a, b) * tex_rect[2:]` in level-0 texels of its
-texture (see textures.py).
+texture (see textures.py); a negative extent mirrors the texture.
 """
 
 from __future__ import annotations
@@ -94,11 +94,14 @@ class Scene:
 
 
 def texture_rect(rng: np.random.Generator, tex: Texture, size_m: tuple[float, float],
-                 texels_per_m: float) -> tuple[float, float, float, float]:
+                 texels_per_m: float, flip_prob: float = 0.0
+                 ) -> tuple[float, float, float, float]:
     """A random crop of `tex` for a rectangle of `size_m` (w, h) metres.
 
     The crop has `texels_per_m` texels per metre, shrunk (aspect kept) when
-    it would not fit in the texture.
+    it would not fit in the texture. With `flip_prob` > 0 each axis is
+    mirrored with that probability (a negative extent); with 0 no extra
+    random numbers are drawn.
     """
     w = size_m[0] * texels_per_m
     h = size_m[1] * texels_per_m
@@ -106,6 +109,12 @@ def texture_rect(rng: np.random.Generator, tex: Texture, size_m: tuple[float, fl
     w, h = w * fit, h * fit
     x0 = rng.uniform(0.0, max(tex.width - w, 0.0))
     y0 = rng.uniform(0.0, max(tex.height - h, 0.0))
+    if flip_prob > 0:
+        flip_x, flip_y = rng.random(2) < flip_prob
+        if flip_x:
+            x0, w = x0 + w, -w
+        if flip_y:
+            y0, h = y0 + h, -h
     return (x0, y0, w, h)
 
 
@@ -167,6 +176,8 @@ class SceneConfig:
     panels: tuple[int, int] = (2, 4)
     #: Ambient share range of the shading.
     ambient: tuple[float, float] = (0.3, 0.7)
+    #: Chance that a texture crop is mirrored, per axis.
+    flip_prob: float = 0.5
     #: Objects stand within this fraction of the room half side.
     spread: float = 0.7
     #: Lift of the raised boxes (half of them), as a fraction of the wall height.
@@ -205,7 +216,7 @@ def random_scene(rng: np.random.Generator, textures: list[Texture],
         return int(rng.integers(len(textures)))
 
     def rect(k: int, w: float, h: float):
-        return texture_rect(rng, textures[k], (w, h), density)
+        return texture_rect(rng, textures[k], (w, h), density, cfg.flip_prob)
 
     # Floor tiles and wall panels: the room is a closed box open at the top.
     tiles = int(rng.integers(*cfg.panels))

@@ -239,3 +239,15 @@ def test_random_pairs_are_a_function_of_the_seed():
     c = random_pair(np.random.default_rng(12), textures, size=(64, 64))
     assert np.array_equal(a.image0, b.image0) and np.array_equal(a.depth1, b.depth1)
     assert not np.array_equal(a.image0, c.image0)
+
+
+def test_negative_texture_extent_mirrors_the_texture():
+    tex = _noise_texture(3, blur=1.0)
+    k = centred_intrinsics(SIZE, 60.0)
+    plain = make_quad([-1, -1, 2.0], [2, 0, 0], [0, 2, 0], 0, (0, 0, 128, 128))
+    mirrored = make_quad([-1, -1, 2.0], [2, 0, 0], [0, 2, 0], 0, (128, 0, -128, 128))
+    a = render_layers(_plane_scene([plain], [tex]), k, IDENTITY, SIZE).image
+    b = render_layers(_plane_scene([mirrored], [tex]), k, IDENTITY, SIZE).image
+    assert a.std() > 0.05
+    assert np.abs(a - b[:, ::-1]).max() < 1e-4
+    assert np.abs(a - b).mean() > 0.05
