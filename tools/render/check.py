@@ -1,10 +1,13 @@
 """Classical check of a VO sequence: ORB + essential matrix on consecutive frames vs poses.txt.
 
     python -m tools.render.check tests/data/vo/rendered
+    python -m tools.render.check tests/data/vo/rendered --exact-corridor
 
 Prints, per consecutive pair, the rotation error and the translation-direction
 error (degrees) of OpenCV ORB + mutual matching + findEssentialMat (RANSAC)
-+ recoverPose against the ground truth, and their maxima.
++ recoverPose against the ground truth, and their maxima. `--exact-corridor`
+replaces ORB by the renderer's exact correspondences of the fixture's
+corridor (tools.render.sequence, seed 0, geometry only).
 """
 
 from __future__ import annotations
@@ -20,6 +23,12 @@ ORB_FEATURES = 2000
 #: RANSAC threshold (pixels) and confidence of the essential matrix.
 THRESHOLD_PX = 1.0
 CONFIDENCE = 0.999
+#: Exact correspondences per pair and their RANSAC threshold (pixels).
+EXACT_POINTS = 500
+EXACT_THRESHOLD_PX = 0.1
+#: Gray value of the flat stand-in textures (geometry does not depend on texture content).
+FLAT_GRAY = 128
+FLAT_SIDE = 64
 
 
 def read_sequence(root: Path) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
@@ -57,22 +66,19 @@ def rotation_angle_deg(r: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1.0, 1.0))))
 
 
-def pair_errors(img0, img1, k, t_w_c0, t_w_c1) -> tuple[float, float, int]:
-    """(rotation error, translation-direction error in degrees, inliers) of one pair.
+#: Fewest point pairs the 5-point estimator is given.
+MIN_POINTS = 5
 
-    Errors are inf when too few matches or no pose is found.
+
+def pose_errors(p0, p1, k, t_w_c0, t_w_c1, threshold_px: float = THRESHOLD_PX
+                ) -> tuple[float, float, int]:
+    """(rotation error, translation-direction error in degrees, inliers) of matched points.
+
+    Errors are inf when there are too few points or no pose is found.
     """
-    orb = cv2.ORB_create(ORB_FEATURES)
-    k0, d0 = orb.detectAndCompute(img0, None)
-    k1, d1 = orb.detectAndCompute(img1, None)
-    if d0 is None or d1 is None:
+    if len(p0) < MIN_POINTS:
         return np.inf, np.inf, 0
-    matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(d0, d1)
-    if len(matches) < 5:
-        return np.inf, np.inf, 0
-    p0 = np.float64([k0[m.queryIdx].pt for m in matches])
-    p1 = np.float64([k1[m.trainIdx].pt for m in matches])
-    e, mask = cv2.findEssentialMat(p0, p1, k, cv2.RANSAC, CONFIDENCE, THRESHOLD_PX)
+    e, mask = cv2.findEssentialMat(p0, p1, k, cv2.RANSAC, CONFIDENCE, threshold_px)
     if e is None or e.shape != (3, 3):
         return np.inf, np.inf, 0
     n, r, t, _ = cv2.recoverPose(e, p0, p1, k, mask=mask)
@@ -83,16 +89,68 @@ def pair_errors(img0, img1, k, t_w_c0, t_w_c1) -> tuple[float, float, int]:
     return r_err, float(np.degrees(np.arccos(cos))), int(n)
 
 
+def pair_errors(img0, img1, k, t_w_c0, t_w_c1) -> tuple[float, float, int]:
+    """`pose_errors` of ORB + cross-checked Hamming matches of two frames."""
+    orb = cv2.ORB_create(ORB_FEATURES)
+    k0, d0 = orb.detectAndCompute(img0, None)
+    k1, d1 = orb.detectAndCompute(img1, None)
+    if d0 is None or d1 is None:
+        return np.inf, np.inf, 0
+    matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(d0, d1)
+    p0 = np.float64([k0[m.queryIdx].pt for m in matches]).reshape(-1, 2)
+    p1 = np.float64([k1[m.trainIdx].pt for m in matches]).reshape(-1, 2)
+    return pose_errors(p0, p1, k, t_w_c0, t_w_c1)
+
+
+def exact_corridor_errors(poses: list[np.ndarray], size: tuple[int, int], seed: int = 0
+                          ) -> list[tuple[float, float, int]]:
+    """`pose_errors` of exact correspondences of the corridor for consecutive frames.
+
+    The corridor and trajectory are rebuilt from tools.render.sequence with
+    flat textures; `poses` (T_w_cam) are the ground truth under test.
+    """
+    from .camera import centred_intrinsics
+    from .correspond import correspondences
+    from .raycast import render
+    from .sequence import FIXTURE_TEXTURES, HFOV_DEG, corridor, trajectory
+    from .textures import make_texture
+
+    flat = [make_texture(np.full((FLAT_SIDE, FLAT_SIDE), FLAT_GRAY, np.uint8))
+            for _ in FIXTURE_TEXTURES]
+    scene = corridor(np.random.default_rng(seed), flat)
+    k = centred_intrinsics(size, HFOV_DEG)
+    cams = trajectory(len(poses))
+    pick_rng = np.random.default_rng(seed)
+    out = []
+    depth = [render(scene, k, t, size)[1] for t in cams]
+    for i in range(len(cams) - 1):
+        xy1, valid = correspondences(depth[i], k, cams[i], cams[i + 1], depth[i + 1])
+        v, u = np.nonzero(valid)
+        pick = pick_rng.choice(len(u), min(EXACT_POINTS, len(u)), replace=False)
+        p0 = np.stack([u[pick], v[pick]], 1).astype(np.float64)
+        p1 = xy1[v[pick], u[pick]].astype(np.float64)
+        out.append(pose_errors(p0, p1, k, poses[i], poses[i + 1], EXACT_THRESHOLD_PX))
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("root", type=Path)
+    ap.add_argument("--exact-corridor", action="store_true",
+                    help="exact correspondences of the fixture's corridor instead of ORB")
     args = ap.parse_args(argv)
+    cv2.setRNGSeed(0)
     frames, poses, k = read_sequence(args.root)
+    if args.exact_corridor:
+        size = (frames[0].shape[1], frames[0].shape[0])
+        results = exact_corridor_errors(poses, size)
+    else:
+        results = [pair_errors(frames[i], frames[i + 1], k, poses[i], poses[i + 1])
+                   for i in range(len(frames) - 1)]
     r_all, t_all = [], []
     print("pair  gt_rot_deg  rot_err_deg  t_err_deg  inliers")
-    for i in range(len(frames) - 1):
-        r_err, t_err, n = pair_errors(frames[i], frames[i + 1], k, poses[i], poses[i + 1])
+    for i, (r_err, t_err, n) in enumerate(results):
         gt = rotation_angle_deg((np.linalg.inv(poses[i + 1]) @ poses[i])[:3, :3])
         print(f"{i:2d}-{i + 1:<2d} {gt:10.3f} {r_err:12.3f} {t_err:10.3f} {n:8d}")
         r_all.append(r_err)

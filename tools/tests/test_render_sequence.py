@@ -7,7 +7,8 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
-from tools.render.check import pair_errors, read_sequence, rotation_angle_deg  # noqa: E402
+from tools.render.check import (exact_corridor_errors, pair_errors, read_sequence,  # noqa: E402
+                                rotation_angle_deg)
 from tools.render.sequence import FIXTURE_TEXTURES, SKIMAGE_DIR, corridor, trajectory  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -75,29 +76,9 @@ def test_fixture_frames_reproduce_when_the_textures_are_fetched():
 
 
 def test_exact_correspondences_of_the_corridor_give_the_poses_file_motion():
-    from tools.render.camera import centred_intrinsics
-    from tools.render.correspond import correspondences
-    from tools.render.raycast import render
-    from tools.render.sequence import HFOV_DEG
-    from tools.render.textures import make_texture
-
-    # Geometry does not depend on the texture content: flat stand-ins suffice.
-    flat = [make_texture(np.full((64, 64), 128, np.uint8)) for _ in FIXTURE_TEXTURES]
-    scene = corridor(np.random.default_rng(SEED), flat)
-    k = centred_intrinsics(SIZE, HFOV_DEG)
-    t0, t1 = trajectory(FRAMES)[:2]
-    _, d0 = render(scene, k, t0, SIZE)
-    _, d1 = render(scene, k, t1, SIZE)
-    xy1, valid = correspondences(d0, k, t0, t1, d1)
-    v, u = np.nonzero(valid)
-    pick = np.random.default_rng(0).choice(len(u), 500, replace=False)
-    p0 = np.stack([u[pick], v[pick]], 1).astype(np.float64)
-    p1 = xy1[v[pick], u[pick]].astype(np.float64)
     cv2.setRNGSeed(0)
-    e, mask = cv2.findEssentialMat(p0, p1, k, cv2.RANSAC, 0.999, 0.1)
-    _, r, t, _ = cv2.recoverPose(e, p0, p1, k, mask=mask)
     _, poses, _ = read_sequence(FIXTURE)
-    rel = np.linalg.inv(poses[1]) @ poses[0]
-    assert rotation_angle_deg(r.T @ rel[:3, :3]) < 0.05
-    t_gt = rel[:3, 3] / np.linalg.norm(rel[:3, 3])
-    assert np.degrees(np.arccos(np.clip(t.ravel() @ t_gt, -1, 1))) < 0.2
+    results = exact_corridor_errors(poses, SIZE, SEED)
+    assert len(results) == FRAMES - 1
+    for r_err, t_err, inliers in results:
+        assert r_err < 0.05 and t_err < 0.1 and inliers > 400
