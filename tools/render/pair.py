@@ -109,6 +109,8 @@ def random_pair(rng: np.random.Generator, textures: list[Texture],
     Raises:
         ValueError: no textures, a bad size / supersample, or unknown label_input.
     """
+    if label_input not in LABEL_INPUTS:
+        raise ValueError(f"label_input must be one of {LABEL_INPUTS}, got {label_input!r}")
     best = None
     for _ in range(MAX_TRIES):
         scene = random_scene(rng, textures, scene_cfg)
@@ -128,7 +130,6 @@ def random_pair(rng: np.random.Generator, textures: list[Texture],
     n1, m1 = normal_labels(d1, depth_scale, label_input, k[0, 0])
     return RenderedPair(to_uint8(l0.image), to_uint8(l1.image), d0, d1, k, t0, t1,
                         xy01, v01, xy10, v10, n0, m0, n1, m1, l0.quad, l1.quad, scene)
-
 
 
 def _cells_of(xy: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
