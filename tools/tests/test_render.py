@@ -251,3 +251,27 @@ def test_negative_texture_extent_mirrors_the_texture():
     assert a.std() > 0.05
     assert np.abs(a - b[:, ::-1]).max() < 1e-4
     assert np.abs(a - b).mean() > 0.05
+
+
+def test_cell_matches_of_a_shifted_plane_equal_the_homography_cell_matches():
+    from tools.render.pair import RenderedPair
+    from tools.train.homography import cell_correspondence
+
+    side, z_plane, shift_px = 64, 4.0, 16.0
+    k = intrinsics(80.0, 80.0, (side - 1) / 2, (side - 1) / 2)
+    # Moving the camera by -dx shifts the image content by +shift_px.
+    t1 = pose(np.eye(3), [shift_px * z_plane / k[0, 0], 0.0, 0.0])
+    scene = _plane_scene([_wall(z_plane)])
+    l0 = render_layers(scene, k, IDENTITY, (side, side))
+    l1 = render_layers(scene, k, t1, (side, side))
+    xy01, v01 = correspondences(l0.depth, k, IDENTITY, t1, l1.depth)
+    xy10, v10 = correspondences(l1.depth, k, t1, IDENTITY, l0.depth)
+    assert np.allclose(xy01[v01][:, 0] - np.nonzero(v01)[1], shift_px, atol=1e-4)
+    none = np.zeros((3, side, side), np.float32)
+    p = RenderedPair(l0.image, l1.image, l0.depth, l1.depth, k, IDENTITY, t1, xy01, v01,
+                     xy10, v10, none, v01, none, v10, l0.quad, l1.quad, scene)
+    idx0, idx1 = cell_matches(p)
+    h = np.array([[1.0, 0.0, shift_px], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    ref0, ref1 = cell_correspondence(h, side)
+    assert len(idx0) == (side // 8) * (side // 8 - 2)
+    assert np.array_equal(idx0, ref0) and np.array_equal(idx1, ref1)
