@@ -95,6 +95,8 @@ def check(path: pathlib.Path, row) -> bool:
 
 def download(name, version, registry, downloads: pathlib.Path) -> pathlib.Path:
     """Download one package archive into ``downloads`` (cached), return its path."""
+    # Absolute: the client runs with ``cwd=downloads``, so a relative ``-d`` would nest.
+    downloads = downloads.resolve()
     downloads.mkdir(parents=True, exist_ok=True)
     if registry == "apt":
         pattern = f"{name}_*.deb"
