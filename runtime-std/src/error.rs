@@ -139,6 +139,10 @@ pub enum Error {
     /// The post-processing in `liftfeat-core` rejected its input.
     #[error("post-processing: {0}")]
     Core(#[from] liftfeat_core::Error),
+    /// A geometry estimator rejected its input or found no model: too few
+    /// or non-finite points, a degenerate configuration, no consensus.
+    #[error("geometry: {0}")]
+    Geometry(String),
     /// A thread pool for the network could not be created.
     #[error("cannot create a {threads}-thread pool: {reason}")]
     ThreadPool {

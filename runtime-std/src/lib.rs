@@ -27,6 +27,7 @@
 //! | `postprocess` | calls into `liftfeat-core`: detection, sampling, quantization |
 //! | [`extract`], [`features`] | the pipeline and its output |
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |
+//! | [`geometry`] | robust homography, essential matrix + relative pose, fundamental matrix |
 //!
 //! # Threads
 //! [`Model`] and [`Extractor`] are `Send`; each runs one frame at a time.
@@ -44,6 +45,7 @@ mod embedded;
 pub mod error;
 pub mod extract;
 pub mod features;
+pub mod geometry;
 pub mod image;
 pub mod image_view;
 pub mod matcher;
@@ -57,6 +59,10 @@ pub use embedded::EMBEDDED_MODEL;
 pub use error::{Error, Result};
 pub use extract::{ExtractConfig, Extractor, StageTimings};
 pub use features::Features;
+pub use geometry::{
+    estimate_fundamental, estimate_homography, estimate_pose, matched_points, FundamentalEstimate,
+    HomographyEstimate, Intrinsics, Mat3, Point2, PoseEstimate, RobustConfig,
+};
 pub use image::{Image, DEFAULT_MAX_PIXELS};
 pub use image_view::{ImageView, PixelFormat};
 pub use liftfeat_core::detect::{DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD};

@@ -1,0 +1,45 @@
+//! Robust two-view geometry: homography, essential matrix with relative pose,
+//! and fundamental matrix, each estimated from point matches with an
+//! outliers-tolerant consensus (LO-RANSAC with truncated-quadratic scoring).
+//!
+//! The public API uses plain arrays ([`Point2`], [`Mat3`]); no linear
+//! algebra types leak. The estimators are deterministic for a given
+//! [`RobustConfig::seed`]. See `GEOMETRY.md` beside this file for the crates
+//! that were evaluated and why the estimators are written here.
+//!
+//! ```
+//! use liftfeat::geometry::{estimate_homography, RobustConfig};
+//! # fn main() -> liftfeat::Result<()> {
+//! // A shift by (5, -2) pixels.
+//! let p0: Vec<[f64; 2]> = (0..20).map(|i| [(i % 5) as f64 * 10.0, (i / 5) as f64 * 7.0]).collect();
+//! let p1: Vec<[f64; 2]> = p0.iter().map(|p| [p[0] + 5.0, p[1] - 2.0]).collect();
+//! let est = estimate_homography(&p0, &p1, &RobustConfig::homography())?;
+//! assert!((est.h[0][2] / est.h[2][2] - 5.0).abs() < 1e-6);
+//! # Ok(()) }
+//! ```
+
+mod config;
+mod essential;
+mod five_point;
+mod fundamental;
+mod homography;
+mod intrinsics;
+mod linalg;
+mod matched;
+mod normalize;
+mod points;
+mod pose;
+mod ransac;
+
+pub use config::RobustConfig;
+pub use essential::{estimate_pose, PoseEstimate};
+pub use fundamental::{estimate_fundamental, FundamentalEstimate};
+pub use homography::{estimate_homography, HomographyEstimate};
+pub use intrinsics::Intrinsics;
+pub use matched::matched_points;
+
+/// A pixel position `[x, y]` (column, row).
+pub type Point2 = [f64; 2];
+
+/// A 3x3 matrix, row-major: `m[row][col]`.
+pub type Mat3 = [[f64; 3]; 3];
