@@ -53,7 +53,7 @@ pub(crate) fn in_front(pose: &Pose, q0: &Point2, q1: &Point2) -> bool {
     let cross_r = b.cross(&ra);
     let cross_t = b.cross(&pose.t);
     let denom = cross_r.norm_squared();
-    if !(denom > MIN_PARALLAX_SQ) {
+    if denom.is_nan() || denom <= MIN_PARALLAX_SQ {
         return false;
     }
     // depth0 * (b x R a) + b x t = 0, least squares in depth0.

@@ -110,7 +110,7 @@ fn needed_iterations(inlier_ratio: f64, sample_size: usize, confidence: f64, cap
         return 0;
     }
     let denom = (1.0 - all_inliers).ln();
-    if !(denom < 0.0) {
+    if denom.is_nan() || denom >= 0.0 {
         return cap;
     }
     let k = ((1.0 - confidence).ln() / denom).ceil();
