@@ -29,6 +29,7 @@
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |
 //! | [`geometry`] | robust homography, essential matrix + relative pose, fundamental matrix |
 //! | [`eval`] | benchmark layouts (HPatches, pose pairs, KITTI poses) and their metrics |
+//! | [`vo`] | frame-to-frame visual odometry (essential matrix, chained poses) |
 //!
 //! # Threads
 //! [`Model`] and [`Extractor`] are `Send`; each runs one frame at a time.
@@ -55,6 +56,7 @@ pub mod model;
 mod postprocess;
 pub mod preprocess;
 pub mod to_view;
+pub mod vo;
 
 #[cfg(feature = "embedded-model")]
 pub use embedded::EMBEDDED_MODEL;

@@ -1,4 +1,4 @@
-//! The `liftfeat` command-line tool: `match`, `extract`, `bench`.
+//! The `liftfeat` command-line tool: `match`, `extract`, `bench`, `eval`, `vo`.
 
 mod cli;
 

@@ -1,12 +1,16 @@
 //! Argument parsing and the shared pieces of the subcommands.
 
 mod bench_cmd;
+mod eval_cmd;
 mod extract_cmd;
+mod extractors;
 mod framebuffer;
 mod match_cmd;
 mod npz;
 mod output;
 mod picture;
+mod plot;
+mod vo_cmd;
 
 use std::borrow::Cow;
 use std::path::PathBuf;
@@ -39,6 +43,10 @@ enum Command {
     Extract(extract_cmd::ExtractArgs),
     /// Median per-stage timings on a synthetic image pair.
     Bench(bench_cmd::BenchArgs),
+    /// Benchmarks in the standard layouts: HPatches homographies, pose pairs.
+    Eval(eval_cmd::EvalArgs),
+    /// Frame-to-frame visual odometry over a folder of frames.
+    Vo(vo_cmd::VoArgs),
 }
 
 /// Options shared by every subcommand.
@@ -87,6 +95,8 @@ pub fn run() -> Result<(), CliError> {
         Command::Match(a) => match_cmd::run(&a),
         Command::Extract(a) => extract_cmd::run(&a),
         Command::Bench(a) => bench_cmd::run(&a),
+        Command::Eval(a) => eval_cmd::run(&a),
+        Command::Vo(a) => vo_cmd::run(&a),
     }
 }
 

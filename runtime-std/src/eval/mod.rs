@@ -23,6 +23,7 @@ pub mod rigid;
 mod text;
 pub mod trajectory;
 
+pub use crate::geometry::{Mat3, Point2};
 pub use homography_metrics::{corner_error, HomographyAccuracy, MHA_THRESHOLDS_PX};
 pub use hpatches::{read_hpatches, HomographyPair, Sequence, SequenceKind};
 pub use kitti::{read_kitti_poses, write_kitti_poses};
@@ -32,8 +33,3 @@ pub use pose_metrics::{
 };
 pub use rigid::RigidTransform;
 pub use trajectory::{absolute_trajectory_error, relative_pose_error, Alignment, Ate, Rpe};
-
-/// A 3x3 matrix, row-major (the geometry module's type).
-pub type Mat3 = [[f64; 3]; 3];
-/// A pixel position `[x, y]` (the geometry module's type).
-pub type Point2 = [f64; 2];

@@ -1,0 +1,180 @@
+//! `liftfeat eval hpatches` and `liftfeat eval pairs` end to end on tiny
+//! sets written into a temporary folder from the committed demo images.
+// Helpers outside #[test] functions fail the test by panicking, as tests do.
+#![allow(clippy::unwrap_used, clippy::panic)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+type Mat3 = [[f64; 3]; 3];
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data")
+}
+
+fn demo(side: &str) -> image::GrayImage {
+    image::open(data().join(format!("images/oakd_bedroom_chair_{side}_160x120.png")))
+        .unwrap()
+        .to_luma8()
+}
+
+fn liftfeat(args: &[&std::ffi::OsStr]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_liftfeat"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("liftfeat-eval-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn inverse(m: &Mat3) -> Mat3 {
+    let c =
+        |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+    let adj = [
+        [c(1, 1, 2, 2), -c(0, 1, 2, 2), c(0, 1, 1, 2)],
+        [-c(1, 0, 2, 2), c(0, 0, 2, 2), -c(0, 0, 1, 2)],
+        [c(1, 0, 2, 1), -c(0, 0, 2, 1), c(0, 0, 1, 1)],
+    ];
+    let det = m[0][0] * adj[0][0] + m[0][1] * adj[1][0] + m[0][2] * adj[2][0];
+    adj.map(|r| r.map(|v| v / det))
+}
+
+/// `img` warped by `h` (image-1 pixels to new pixels), bilinear, black outside,
+/// with a gain on the intensities.
+fn warp(img: &image::GrayImage, h: &Mat3, gain: f64) -> image::GrayImage {
+    let inv = inverse(h);
+    let (w, ht) = img.dimensions();
+    image::GrayImage::from_fn(w, ht, |x, y| {
+        let (x, y) = (f64::from(x), f64::from(y));
+        let v = inv.map(|r| r[0] * x + r[1] * y + r[2]);
+        let (sx, sy) = (v[0] / v[2], v[1] / v[2]);
+        let (x0, y0) = (sx.floor(), sy.floor());
+        if x0 < 0.0 || y0 < 0.0 || x0 + 1.0 >= f64::from(w) || y0 + 1.0 >= f64::from(ht) {
+            return image::Luma([0]);
+        }
+        let (fx, fy) = (sx - x0, sy - y0);
+        let p = |dx: u32, dy: u32| f64::from(img.get_pixel(x0 as u32 + dx, y0 as u32 + dy)[0]);
+        let top = p(0, 0) * (1.0 - fx) + p(1, 0) * fx;
+        let bottom = p(0, 1) * (1.0 - fx) + p(1, 1) * fx;
+        image::Luma([((top * (1.0 - fy) + bottom * fy) * gain).clamp(0.0, 255.0) as u8])
+    })
+}
+
+fn write_h(path: &Path, h: &Mat3) {
+    let text: String = h
+        .iter()
+        .map(|r| format!("{} {} {}\n", r[0], r[1], r[2]))
+        .collect();
+    std::fs::write(path, text).unwrap();
+}
+
+/// `i_chair`: images 2, 3 = image 1 with other gains (H = identity);
+/// `v_chair`: images 2, 3 = image 1 under small known homographies.
+fn tiny_hpatches(dir: &Path) {
+    let base = demo("left");
+    let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let views = [
+        [[1.0, 0.0, 3.0], [0.0, 1.0, -2.0], [0.0, 0.0, 1.0]],
+        [[0.97, -0.04, 6.0], [0.04, 0.97, 1.0], [1e-4, 0.0, 1.0]],
+    ];
+    for (name, hs, gains) in [
+        ("i_chair", [id, id], [0.7, 1.25]),
+        ("v_chair", views, [1.0, 1.0]),
+    ] {
+        let seq = dir.join(name);
+        std::fs::create_dir_all(&seq).unwrap();
+        base.save(seq.join("1.png")).unwrap();
+        for (k, (h, gain)) in hs.iter().zip(gains).enumerate() {
+            warp(&base, h, gain)
+                .save(seq.join(format!("{}.png", k + 2)))
+                .unwrap();
+            write_h(&seq.join(format!("H_1_{}", k + 2)), h);
+        }
+    }
+}
+
+fn check_ok(out: &Output) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn eval_hpatches_prints_the_table_and_writes_json_and_plot() {
+    let dir = scratch("hpatches");
+    tiny_hpatches(&dir);
+    let (json, png) = (dir.join("r.json"), dir.join("r.png"));
+    // The embedded (trained) model: an identity homography under a gain change
+    // must be found to within 3 px.
+    let out = liftfeat(&[
+        "eval".as_ref(),
+        "hpatches".as_ref(),
+        dir.as_os_str(),
+        "--json".as_ref(),
+        json.as_os_str(),
+        "--plot".as_ref(),
+        png.as_os_str(),
+    ]);
+    let stdout = check_ok(&out);
+    assert!(
+        stdout.contains("2 sequences, 4 pairs") && stdout.contains("MHA@3"),
+        "{stdout}"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(report["pairs"].as_array().unwrap().len(), 4);
+    assert_eq!(report["illumination"]["pairs"], 2);
+    assert_eq!(report["illumination"]["mha"][0][1], 1.0, "{report}");
+    assert_eq!(report["overall"]["curve"].as_array().unwrap().len(), 10);
+    let matches = report["pairs"][0]["matches"].as_u64().unwrap();
+    assert!(matches >= 20, "{report}");
+    let plot = image::open(&png).unwrap();
+    assert_eq!((plot.width(), plot.height()), (640, 480));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
+    let dir = scratch("pairs");
+    demo("left").save(dir.join("l.png")).unwrap();
+    demo("right").save(dir.join("r.png")).unwrap();
+    // A rectified stereo pair: R = I, t along -x (any K shared by both views).
+    let k = "120 0 80 0 120 60 0 0 1";
+    let t = "1 0 0 -0.075 0 1 0 0 0 0 1 0 0 0 0 1";
+    let file = dir.join("pairs.txt");
+    std::fs::write(&file, format!("# stereo\nl.png r.png 0 0 {k} {k} {t}\n")).unwrap();
+    let json = dir.join("p.json");
+    let out = liftfeat(&[
+        "eval".as_ref(),
+        "pairs".as_ref(),
+        file.as_os_str(),
+        "--json".as_ref(),
+        json.as_os_str(),
+        "--max-side".as_ref(),
+        "100".as_ref(),
+    ]);
+    let stdout = check_ok(&out);
+    assert!(
+        stdout.contains("1 pairs") && stdout.contains("AUC@20"),
+        "{stdout}"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(report["pairs"].as_array().unwrap().len(), 1);
+    assert_eq!(report["auc"].as_array().unwrap().len(), 3);
+    assert_eq!(report["max_side"], 100);
+
+    std::fs::write(&file, format!("l.png r.png 1 0 {k} {k} {t}\n")).unwrap();
+    let out = liftfeat(&["eval".as_ref(), "pairs".as_ref(), file.as_os_str()]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("EXIF rotations"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

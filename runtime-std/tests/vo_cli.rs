@@ -1,0 +1,121 @@
+//! `liftfeat vo` end to end on a few shifted copies of a demo image: the
+//! plumbing (frames, intrinsics file, ground truth, picture, JSON, KITTI
+//! output). A planar shift is no 3D scene, so accuracy is tested elsewhere
+//! (tests/tests/vo.rs, on the rendered sequence).
+// Helpers outside #[test] functions fail the test by panicking, as tests do.
+#![allow(clippy::unwrap_used, clippy::panic)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn demo() -> image::GrayImage {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/data/images/oakd_bedroom_chair_left_160x120.png");
+    image::open(p).unwrap().to_luma8()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("liftfeat-vo-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Frames `00000i.png` shifted right by `2 i` pixels, poses 0.1 apart along x.
+fn sequence(dir: &Path, frames: u32) {
+    let base = demo();
+    let (w, h) = base.dimensions();
+    let mut poses = String::new();
+    for i in 0..frames {
+        let shift = 2 * i;
+        let frame =
+            image::GrayImage::from_fn(w, h, |x, y| *base.get_pixel((x + shift).min(w - 1), y));
+        frame.save(dir.join(format!("{i:06}.png"))).unwrap();
+        poses += &format!("1 0 0 {} 0 1 0 0 0 0 1 0\n", 0.1 * f64::from(i));
+    }
+    std::fs::write(dir.join("poses.txt"), poses).unwrap();
+    std::fs::write(dir.join("intrinsics.txt"), "120 120 80 60\n").unwrap();
+    std::fs::write(dir.join("README.md"), "not a frame\n").unwrap();
+}
+
+#[test]
+fn vo_writes_trajectory_picture_json_and_poses() {
+    let dir = scratch("plumbing");
+    sequence(&dir, 4);
+    let (png, json, txt) = (dir.join("t.png"), dir.join("t.json"), dir.join("est.txt"));
+    let gt = dir.join("poses.txt");
+    let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
+        .args([
+            "vo".as_ref(),
+            dir.as_os_str(),
+            "--gt".as_ref(),
+            gt.as_os_str(),
+        ])
+        .args([
+            "--out".as_ref(),
+            png.as_os_str(),
+            "--json".as_ref(),
+            json.as_os_str(),
+        ])
+        .args(["--poses".as_ref(), txt.as_os_str()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("4 frames 160x120") && stdout.contains("ATE RMSE"),
+        "{stdout}"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let frames = report["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 4);
+    assert_eq!(report["intrinsics"][0], 120.0);
+    assert_eq!(report["scale_from_gt"], true);
+    // Ground-truth step lengths: every estimated step is 0.1 long.
+    for pair in frames.windows(2) {
+        let pos = |f: &serde_json::Value| [3, 7, 11].map(|i| f["pose"][i].as_f64().unwrap());
+        let (a, b) = (pos(&pair[0]), pos(&pair[1]));
+        let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        assert!((d - 0.1).abs() < 1e-9, "step {d}");
+    }
+    assert!(report["metrics"]["ate_rmse"].as_f64().unwrap().is_finite());
+    assert_eq!(std::fs::read_to_string(&txt).unwrap().lines().count(), 4);
+    let picture = image::open(&png).unwrap();
+    assert_eq!((picture.width(), picture.height()), (640, 480));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn vo_needs_intrinsics_and_enough_poses() {
+    let dir = scratch("errors");
+    sequence(&dir, 3);
+    std::fs::remove_file(dir.join("intrinsics.txt")).unwrap();
+    let run = |extra: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
+            .arg("vo")
+            .arg(&dir)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let e = run(&[]);
+    assert!(e.contains("intrinsics"), "{e}");
+    let short = dir.join("short.txt");
+    std::fs::write(&short, "1 0 0 0 0 1 0 0 0 0 1 0\n").unwrap();
+    let e = run(&[
+        "--intrinsics",
+        "120,120,80,60",
+        "--gt",
+        short.to_str().unwrap(),
+    ]);
+    assert!(e.contains("1 poses for 3 frames"), "{e}");
+    let e = run(&["--intrinsics", "120,120,80"]);
+    assert!(e.contains("expected 4 numbers"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
