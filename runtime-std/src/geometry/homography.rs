@@ -6,7 +6,8 @@ use super::config::RobustConfig;
 use super::linalg::{from_na, is_finite, least_squares_matrix, unit_frobenius, Row9};
 use super::normalize::normalize;
 use super::points::check_pairs;
-use super::ransac::{self, Estimator};
+use super::ransac::{self, Estimator, Scored};
+use super::refine_homography::refine;
 use super::{Mat3, Point2};
 use crate::error::{Error, Result};
 
@@ -54,9 +55,10 @@ pub fn estimate_homography(
             p0.len()
         ))
     })?;
-    let inliers = ransac::inlier_mask(&est, &best.model, threshold_sq);
+    let h = est.refined(best, threshold_sq);
+    let inliers = ransac::inlier_mask(&est, &h, threshold_sq);
     Ok(HomographyEstimate {
-        h: from_na(&scaled(&best.model)),
+        h: from_na(&scaled(&h)),
         inliers,
     })
 }
@@ -92,12 +94,15 @@ struct HomographyFit<'a> {
     n0: Vec<Point2>,
     n1: Vec<Point2>,
     t0: Matrix3<f64>,
+    t0_inv: Matrix3<f64>,
+    t1: Matrix3<f64>,
     t1_inv: Matrix3<f64>,
 }
 
 impl<'a> HomographyFit<'a> {
     fn new(p0: &'a [Point2], p1: &'a [Point2]) -> Self {
         let (a, b) = (normalize(p0), normalize(p1));
+        let t0_inv = a.transform.try_inverse().unwrap_or_else(Matrix3::identity);
         let t1_inv = b.transform.try_inverse().unwrap_or_else(Matrix3::identity);
         Self {
             p0,
@@ -105,8 +110,22 @@ impl<'a> HomographyFit<'a> {
             n0: a.points,
             n1: b.points,
             t0: a.transform,
+            t0_inv,
+            t1: b.transform,
             t1_inv,
         }
+    }
+
+    /// `best` refined by Levenberg-Marquardt on its inliers (in normalized
+    /// coordinates, where the transfer error is the pixel error times the
+    /// scale of image 1), kept only if its MSAC cost is no worse.
+    fn refined(&self, best: Scored<Matrix3<f64>>, threshold_sq: f64) -> Matrix3<f64> {
+        let inliers = ransac::inlier_indices(self, &best.model, threshold_sq);
+        let hn = self.t1 * best.model * self.t0_inv;
+        let refined = refine(&hn, &self.n0, &self.n1, &inliers);
+        unit_frobenius(&(self.t1_inv * refined * self.t0))
+            .filter(|h| ransac::cost(self, h, threshold_sq) <= best.cost)
+            .unwrap_or(best.model)
     }
 
     /// DLT through the pairs `idx` in normalized coordinates, back in pixels.

@@ -30,6 +30,7 @@ mod normalize;
 mod points;
 mod pose;
 mod ransac;
+mod refine_homography;
 
 pub use config::RobustConfig;
 pub use essential::{estimate_pose, PoseEstimate};

@@ -41,8 +41,14 @@ pub(crate) struct Scored<M> {
     pub inliers: usize,
 }
 
-/// Scores `model`.
-fn score<E: Estimator>(est: &E, model: E::Model, threshold_sq: f64) -> Scored<E::Model> {
+/// Scores `model`, giving up (`None`) as soon as its cost reaches `bound`:
+/// the cost only grows, so such a model cannot beat the one that set `bound`.
+fn score_below<E: Estimator>(
+    est: &E,
+    model: E::Model,
+    threshold_sq: f64,
+    bound: f64,
+) -> Option<Scored<E::Model>> {
     let (mut cost, mut inliers) = (0.0, 0usize);
     for i in 0..est.len() {
         let r = est.residual_sq(&model, i);
@@ -52,12 +58,22 @@ fn score<E: Estimator>(est: &E, model: E::Model, threshold_sq: f64) -> Scored<E:
         } else {
             cost += threshold_sq;
         }
+        if cost >= bound {
+            return None;
+        }
     }
-    Scored {
+    Some(Scored {
         model,
         cost,
         inliers,
-    }
+    })
+}
+
+/// MSAC cost of `model`.
+pub(crate) fn cost<E: Estimator>(est: &E, model: &E::Model, threshold_sq: f64) -> f64 {
+    (0..est.len())
+        .map(|i| est.residual_sq(model, i).min(threshold_sq))
+        .sum()
 }
 
 /// Indices of the pairs with `r^2 <= threshold^2` under `model`.
@@ -92,11 +108,9 @@ fn local_optimise<E: Estimator>(
         let Some(model) = est.fit_inliers(&inliers) else {
             break;
         };
-        let refit = score(est, model, threshold_sq);
-        if refit.cost < best.cost {
-            best = refit;
-        } else {
-            break;
+        match score_below(est, model, threshold_sq, best.cost) {
+            Some(refit) => best = refit,
+            None => break,
         }
     }
     best
@@ -155,10 +169,10 @@ pub(crate) fn run<E: Estimator>(
         candidates.clear();
         est.fit_minimal(&sample, &mut candidates);
         for model in candidates.drain(..) {
-            let scored = score(est, model, threshold_sq);
-            if best.as_ref().is_some_and(|b| scored.cost >= b.cost) {
+            let bound = best.as_ref().map_or(f64::INFINITY, |b| b.cost);
+            let Some(scored) = score_below(est, model, threshold_sq, bound) else {
                 continue;
-            }
+            };
             let improved = local_optimise(est, scored, threshold_sq);
             needed = needed_iterations(
                 improved.inliers as f64 / n as f64,

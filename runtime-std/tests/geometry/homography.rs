@@ -145,3 +145,25 @@ fn huge_and_random_input_does_not_panic() {
     let b: Vec<_> = (0..30).map(|_| rng.pixel()).collect();
     let _ = estimate_homography(&a, &b, &cfg);
 }
+
+/// Mean corner error over 20 noisy scenes; prints it for GEOMETRY.md and
+/// bounds it (1 px noise, 200 inliers, 30 % outliers).
+#[test]
+fn mean_corner_error_over_many_scenes() {
+    let mut total = 0.0;
+    let runs = 20;
+    for seed in 0..runs {
+        let mut rng = Rand::new(100 + seed);
+        let p0: Vec<_> = (0..290).map(|_| rng.pixel()).collect();
+        let mut p1: Vec<_> = p0.iter().map(|p| map(&H_TRUE, p)).collect();
+        add_noise(&mut rng, &mut p1, 1.0);
+        add_outliers(&mut rng, &p0, &mut p1, 0.3, |a, q| {
+            dist(&map(&H_TRUE, a), q) > 15.0
+        });
+        let est = estimate_homography(&p0, &p1, &RobustConfig::homography()).unwrap();
+        total += corner_error(&est.h, &H_TRUE);
+    }
+    let mean = total / runs as f64;
+    println!("mean corner error {mean:.4} px over {runs} scenes");
+    assert!(mean < 0.5, "mean corner error {mean}");
+}
