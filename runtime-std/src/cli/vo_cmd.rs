@@ -55,15 +55,15 @@ fn intrinsics_values(text: &str, sep: char) -> Result<[f64; 4], String> {
         .filter(|s| !s.trim().is_empty())
         .map(|s| s.trim().parse::<f64>().map_err(|e| format!("`{s}`: {e}")))
         .collect::<Result<_, _>>()?;
-    match v.as_slice() {
-        &[fx, fy, cx, cy] if fx > 0.0 && fy > 0.0 && cx.is_finite() && cy.is_finite() => {
+    match *v.as_slice() {
+        [fx, fy, cx, cy] if fx > 0.0 && fy > 0.0 && cx.is_finite() && cy.is_finite() => {
             if fx.is_finite() && fy.is_finite() {
                 Ok([fx, fy, cx, cy])
             } else {
                 Err("focal lengths must be finite".into())
             }
         }
-        &[_, _, _, _] => Err("fx and fy must be positive, cx and cy finite".into()),
+        [_, _, _, _] => Err("fx and fy must be positive, cx and cy finite".into()),
         _ => Err(format!("expected 4 numbers fx fy cx cy, found {}", v.len())),
     }
 }
