@@ -8,7 +8,7 @@
 //! multiplication by `x` on the basis `x^2, xy, y^2, xz, yz, z^2, x, y, z, 1`,
 //! whose real eigenvectors are the (up to ten) solutions.
 
-use nalgebra::{Matrix3, SMatrix};
+use nalgebra::{Matrix3, SMatrix, SVector};
 
 use super::fundamental::epipolar_row;
 use super::linalg::{null_space, unit_frobenius, Row9};
@@ -66,6 +66,23 @@ const fn column(a: u8, b: u8, c: u8) -> usize {
     MONOMIALS
 }
 
+/// `PRODUCT[i][j]`: column of the product of monomials `i` and `j`
+/// (`MONOMIALS` if its degree exceeds 3), so products need no search.
+const PRODUCT: [[usize; MONOMIALS]; MONOMIALS] = {
+    let mut table = [[MONOMIALS; MONOMIALS]; MONOMIALS];
+    let mut i = 0;
+    while i < MONOMIALS {
+        let mut j = 0;
+        while j < MONOMIALS {
+            let (a, b) = (EXPONENTS[i], EXPONENTS[j]);
+            table[i][j] = column(a[0] + b[0], a[1] + b[1], a[2] + b[2]);
+            j += 1;
+        }
+        i += 1;
+    }
+    table
+};
+
 /// Positions of `x, y, z, 1` (degree-1 terms).
 const X: usize = column(1, 0, 0);
 const Y: usize = column(0, 1, 0);
@@ -75,21 +92,25 @@ const ONE: usize = column(0, 0, 0);
 /// A polynomial of degree at most 3 in `x, y, z`.
 type Poly = [f64; MONOMIALS];
 
-/// Product of two polynomials; terms above degree 3 (which the constraints
-/// never produce) are dropped.
-fn mul(a: &Poly, b: &Poly) -> Poly {
+/// First column of the monomials of degree at most `degree` (columns are
+/// ordered by falling degree), for degrees 0 to 3.
+const fn first_column(degree: usize) -> usize {
+    match degree {
+        0 => ONE,
+        1 => X,
+        2 => CUBICS,
+        _ => 0,
+    }
+}
+
+/// Product of `a` (degree at most `da`) and `b` (degree at most `db`);
+/// only the columns that can be non-zero are visited. Terms above degree 3
+/// (which the constraints never produce) are dropped.
+fn mul(a: &Poly, da: usize, b: &Poly, db: usize) -> Poly {
     let mut out = [0.0; MONOMIALS];
-    for (i, &ca) in a.iter().enumerate() {
-        if ca == 0.0 {
-            continue;
-        }
-        for (j, &cb) in b.iter().enumerate() {
-            if cb == 0.0 {
-                continue;
-            }
-            let (ea, eb) = (EXPONENTS[i], EXPONENTS[j]);
-            let k = column(ea[0] + eb[0], ea[1] + eb[1], ea[2] + eb[2]);
-            if let Some(slot) = out.get_mut(k) {
+    for (i, &ca) in a.iter().enumerate().skip(first_column(da)) {
+        for (j, &cb) in b.iter().enumerate().skip(first_column(db)) {
+            if let Some(slot) = out.get_mut(PRODUCT[i][j]) {
                 *slot += ca * cb;
             }
         }
@@ -126,7 +147,7 @@ fn constraints(basis: &[[f64; 9]; 4]) -> [Poly; 10] {
     let eet: [[Poly; 3]; 3] = core::array::from_fn(|r| {
         core::array::from_fn(|c| {
             (0..3).fold([0.0; MONOMIALS], |acc, k| {
-                add(&acc, &mul(&e[r][k], &e[c][k]))
+                add(&acc, &mul(&e[r][k], 1, &e[c][k], 1))
             })
         })
     });
@@ -135,20 +156,23 @@ fn constraints(basis: &[[f64; 9]; 4]) -> [Poly; 10] {
     for r in 0..3 {
         for c in 0..3 {
             let eete = (0..3).fold([0.0; MONOMIALS], |acc, k| {
-                add(&acc, &mul(&eet[r][k], &e[k][c]))
+                add(&acc, &mul(&eet[r][k], 2, &e[k][c], 1))
             });
-            out[3 * r + c] = sub(&scale(&eete, 2.0), &mul(&trace, &e[r][c]));
+            out[3 * r + c] = sub(&scale(&eete, 2.0), &mul(&trace, 2, &e[r][c], 1));
         }
     }
     let minor = |a: usize, b: usize, c: usize, d: usize| {
-        sub(&mul(&e[1][a], &e[2][b]), &mul(&e[1][c], &e[2][d]))
+        sub(
+            &mul(&e[1][a], 1, &e[2][b], 1),
+            &mul(&e[1][c], 1, &e[2][d], 1),
+        )
     };
     let det = add(
         &sub(
-            &mul(&e[0][0], &minor(1, 2, 2, 1)),
-            &mul(&e[0][1], &minor(0, 2, 2, 0)),
+            &mul(&e[0][0], 1, &minor(1, 2, 2, 1), 2),
+            &mul(&e[0][1], 1, &minor(0, 2, 2, 0), 2),
         ),
-        &mul(&e[0][2], &minor(0, 1, 1, 0)),
+        &mul(&e[0][2], 1, &minor(0, 1, 1, 0), 2),
     );
     out[9] = det;
     out
@@ -174,6 +198,31 @@ const ACTION: [Times; BASIS] = [
     Times::Basis(column(1, 0, 1) - CUBICS),
     Times::Basis(column(1, 0, 0) - CUBICS),
 ];
+
+/// Inverse-iteration steps for an eigenvector.
+const INVERSE_ITERATIONS: usize = 2;
+
+/// The eigenvector of `m` for its real eigenvalue `lambda`: inverse
+/// iteration on `m - lambda I` (one LU, near singular by design), with an
+/// SVD null vector as the fallback when the LU is exactly singular.
+fn eigenvector(m: &SMatrix<f64, BASIS, BASIS>, lambda: f64) -> Option<SVector<f64, BASIS>> {
+    let shifted = m - SMatrix::<f64, BASIS, BASIS>::identity() * lambda;
+    let lu = shifted.lu();
+    let mut v = SVector::<f64, BASIS>::repeat(1.0);
+    for _ in 0..INVERSE_ITERATIONS {
+        let Some(next) = lu.solve(&v) else {
+            let svd = shifted.try_svd(false, true, f64::EPSILON, 0)?;
+            let smallest = svd.singular_values.imin();
+            return Some(svd.v_t?.row(smallest).transpose());
+        };
+        let norm = next.norm();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        v = next / norm;
+    }
+    Some(v)
+}
 
 /// All essential matrices through five normalized correspondences
 /// (`q1^T E q0 = 0`), each with unit Frobenius norm. Pushes nothing for a
@@ -206,15 +255,9 @@ pub(crate) fn solve(
         if lambda.im.abs() > MAX_IMAGINARY * (1.0 + lambda.re.abs()) {
             continue;
         }
-        let shifted = action - SMatrix::<f64, BASIS, BASIS>::identity() * lambda.re;
-        let Some(svd) = shifted.try_svd(false, true, f64::EPSILON, 0) else {
+        let Some(v) = eigenvector(&action, lambda.re) else {
             continue;
         };
-        let Some(v_t) = svd.v_t else {
-            continue;
-        };
-        let smallest = svd.singular_values.imin();
-        let v = v_t.row(smallest);
         let w = v[BASIS - 1];
         if w.abs() < MIN_HOMOGENEOUS {
             continue;

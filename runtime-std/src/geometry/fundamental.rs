@@ -1,10 +1,10 @@
 //! [`estimate_fundamental`]: normalized 8-point with rank-2 enforcement
 //! inside LO-RANSAC, scored by the Sampson distance.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 
 use super::config::RobustConfig;
-use super::linalg::{from_na, homogeneous, is_finite, least_squares_matrix, unit_frobenius, Row9};
+use super::linalg::{from_na, is_finite, least_squares_matrix, unit_frobenius, Row9};
 use super::normalize::normalize;
 use super::points::check_pairs;
 use super::ransac::{self, Estimator};
@@ -63,11 +63,15 @@ pub(crate) fn epipolar_row(x0: &Point2, x1: &Point2) -> Row9 {
 
 /// Squared Sampson distance of `x0 -> x1` under `f`; infinite when undefined.
 pub(crate) fn sampson_sq(f: &Matrix3<f64>, x0: &Point2, x1: &Point2) -> f64 {
-    let (a, b) = (homogeneous(x0), homogeneous(x1));
-    let fa: Vector3<f64> = f * a;
-    let ftb: Vector3<f64> = f.transpose() * b;
-    let num = b.dot(&fa);
-    let den = fa[0] * fa[0] + fa[1] * fa[1] + ftb[0] * ftb[0] + ftb[1] * ftb[1];
+    let ([a, b], [c, d]) = (*x0, *x1);
+    // F x0 and F^T x1, written out: this runs for every pair and sample.
+    let fa0 = f[(0, 0)] * a + f[(0, 1)] * b + f[(0, 2)];
+    let fa1 = f[(1, 0)] * a + f[(1, 1)] * b + f[(1, 2)];
+    let fa2 = f[(2, 0)] * a + f[(2, 1)] * b + f[(2, 2)];
+    let fb0 = f[(0, 0)] * c + f[(1, 0)] * d + f[(2, 0)];
+    let fb1 = f[(0, 1)] * c + f[(1, 1)] * d + f[(2, 1)];
+    let num = c * fa0 + d * fa1 + fa2;
+    let den = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
     let r = num * num / den;
     if r.is_finite() {
         r
