@@ -7,7 +7,9 @@ use super::config::RobustConfig;
 use super::five_point::{self, SAMPLE_SIZE};
 use super::fundamental::{enforce_rank2, epipolar_row, sampson_sq};
 use super::intrinsics::Intrinsics;
-use super::linalg::{from_na, is_finite, least_squares_matrix, unit_frobenius, Row9};
+use super::linalg::{
+    from_na, is_finite, least_squares_matrix, unit_frobenius, Row9, MAX_SOLVER_ITERATIONS,
+};
 use super::points::check_pairs;
 use super::pose;
 use super::ransac::{self, Estimator};
@@ -91,7 +93,7 @@ pub fn estimate_pose(
 /// The closest essential matrix (singular values `1, 1, 0`), unit norm.
 fn project_essential(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     let rank2 = enforce_rank2(m)?;
-    let svd = rank2.try_svd(true, true, f64::EPSILON, 0)?;
+    let svd = rank2.try_svd(true, true, f64::EPSILON, MAX_SOLVER_ITERATIONS)?;
     let (u, v_t) = (svd.u?, svd.v_t?);
     let mut s = svd.singular_values;
     let zero = s.imin();

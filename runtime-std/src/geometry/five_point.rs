@@ -8,10 +8,10 @@
 //! multiplication by `x` on the basis `x^2, xy, y^2, xz, yz, z^2, x, y, z, 1`,
 //! whose real eigenvectors are the (up to ten) solutions.
 
-use nalgebra::{Matrix3, SMatrix, SVector};
+use nalgebra::{Matrix3, SMatrix, SVector, Schur};
 
 use super::fundamental::epipolar_row;
-use super::linalg::{null_space, unit_frobenius, Row9};
+use super::linalg::{null_space, unit_frobenius, Row9, MAX_SOLVER_ITERATIONS};
 use super::Point2;
 
 /// Points in a minimal sample.
@@ -211,7 +211,7 @@ fn eigenvector(m: &SMatrix<f64, BASIS, BASIS>, lambda: f64) -> Option<SVector<f6
     let mut v = SVector::<f64, BASIS>::repeat(1.0);
     for _ in 0..INVERSE_ITERATIONS {
         let Some(next) = lu.solve(&v) else {
-            let svd = shifted.try_svd(false, true, f64::EPSILON, 0)?;
+            let svd = shifted.try_svd(false, true, f64::EPSILON, MAX_SOLVER_ITERATIONS)?;
             let smallest = svd.singular_values.imin();
             return Some(svd.v_t?.row(smallest).transpose());
         };
@@ -251,7 +251,10 @@ pub(crate) fn solve(
         Times::Cubic(k) => -g[(k, c)],
         Times::Basis(k) => f64::from(u8::from(k == c)),
     });
-    for lambda in action.complex_eigenvalues().iter() {
+    let Some(schur) = Schur::try_new(action, f64::EPSILON, MAX_SOLVER_ITERATIONS) else {
+        return;
+    };
+    for lambda in schur.complex_eigenvalues().iter() {
         if lambda.im.abs() > MAX_IMAGINARY * (1.0 + lambda.re.abs()) {
             continue;
         }

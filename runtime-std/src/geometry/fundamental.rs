@@ -4,7 +4,9 @@
 use nalgebra::Matrix3;
 
 use super::config::RobustConfig;
-use super::linalg::{from_na, is_finite, least_squares_matrix, unit_frobenius, Row9};
+use super::linalg::{
+    from_na, is_finite, least_squares_matrix, unit_frobenius, Row9, MAX_SOLVER_ITERATIONS,
+};
 use super::normalize::normalize;
 use super::points::check_pairs;
 use super::ransac::{self, Estimator};
@@ -82,7 +84,7 @@ pub(crate) fn sampson_sq(f: &Matrix3<f64>, x0: &Point2, x1: &Point2) -> f64 {
 
 /// The closest rank-2 matrix (zeroes the smallest singular value).
 pub(crate) fn enforce_rank2(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    let svd = m.try_svd(true, true, f64::EPSILON, 0)?;
+    let svd = m.try_svd(true, true, f64::EPSILON, MAX_SOLVER_ITERATIONS)?;
     let (u, v_t) = (svd.u?, svd.v_t?);
     let mut s = svd.singular_values;
     let smallest = s.imin();

@@ -4,6 +4,10 @@ use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 
 use super::Mat3;
 
+/// Iteration cap of the iterative decompositions (SVD, Schur): they stop
+/// with `None` instead of looping on pathological input.
+pub(crate) const MAX_SOLVER_ITERATIONS: usize = 1000;
+
 /// Nine unknowns: the entries of a 3x3 matrix, row-major.
 pub(crate) const NINE: usize = 9;
 
@@ -32,7 +36,7 @@ pub(crate) fn null_space(rows: &[Row9]) -> Option<NullSpace> {
     } else {
         SMatrix::<f64, NINE, NINE>::from_fn(|i, j| rows.get(i).map_or(0.0, |row| row[j]))
     };
-    let svd = square.try_svd(false, true, f64::EPSILON, 0)?;
+    let svd = square.try_svd(false, true, f64::EPSILON, MAX_SOLVER_ITERATIONS)?;
     let v_t = svd.v_t?;
     let mut order: [usize; NINE] = core::array::from_fn(|i| i);
     order.sort_by(|&a, &b| svd.singular_values[a].total_cmp(&svd.singular_values[b]));

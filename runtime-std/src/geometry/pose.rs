@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::linalg::homogeneous;
+use super::linalg::{homogeneous, MAX_SOLVER_ITERATIONS};
 use super::Point2;
 
 /// Below this squared norm of `q1 x R q0` the two rays are parallel (a point
@@ -21,7 +21,7 @@ pub(crate) struct Pose {
 
 /// The four poses `E = [t]x R` allows, with `det(R) = +1`.
 pub(crate) fn decompose(e: &Matrix3<f64>) -> Option<[Pose; 4]> {
-    let svd = e.try_svd(true, true, f64::EPSILON, 0)?;
+    let svd = e.try_svd(true, true, f64::EPSILON, MAX_SOLVER_ITERATIONS)?;
     let (mut u, mut v_t) = (svd.u?, svd.v_t?);
     if u.determinant() < 0.0 {
         u = -u;
