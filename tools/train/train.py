@@ -29,7 +29,7 @@ from . import checkpoint, losses
 from .images import DEFAULT_IMAGE_DIR, load_photos
 from .metrics import mnn_cell_accuracy
 from .pairs import PairBatch, heldout_pairs, make_batch, stack
-from .teacher import XFeatTeacher, keypoint_labels
+from .teacher import TEACHER_THRESHOLD, XFeatTeacher, keypoint_labels
 
 #: Number of fixed held-out pairs.
 HELDOUT_PAIRS = 16
@@ -92,6 +92,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--eval-every", type=int, default=100, help="held-out evaluation interval")
     p.add_argument("--weights", type=parse_weights, default=LossWeights(),
                    help="loss weights, e.g. desc_distill=10,desc_lifted=0.25")
+    p.add_argument("--label-threshold", type=float, default=TEACHER_THRESHOLD,
+                   help="teacher heatmap threshold of the keypoint NLL labels")
     p.add_argument("--heldout-pairs", type=int, default=HELDOUT_PAIRS)
     p.add_argument("--heldout-crop", type=int, default=HELDOUT_CROP)
     args = p.parse_args(argv)
@@ -111,12 +113,16 @@ def learning_rate(base: float, step: int, decay_steps: int) -> float:
 
 
 def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
-                 gen: torch.Generator, w: LossWeights, bf16: bool = True) -> tuple[torch.Tensor, dict]:
-    """Total loss and its named parts for one batch (student under bf16 autocast if `bf16`)."""
+                 gen: torch.Generator, w: LossWeights, bf16: bool = True,
+                 label_threshold: float = TEACHER_THRESHOLD) -> tuple[torch.Tensor, dict]:
+    """Total loss and its named parts for one batch (student under bf16 autocast if `bf16`).
+
+    The keypoint NLL labels are the teacher's keypoints above `label_threshold`.
+    """
     b = batch.img1.shape[0]
     x = torch.cat([batch.img1, batch.img2])
     t_desc, t_logits = teacher(x)
-    labels = keypoint_labels(t_logits)
+    labels = keypoint_labels(t_logits, label_threshold)
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
         out = model.forward_train(x.contiguous(memory_format=torch.channels_last))
     out = TrainOutputs(*(t.float() for t in (out.raw, out.logits, out.normals, out.lifted, out.lifted_cells)))
@@ -204,7 +210,7 @@ def main(argv=None) -> None:
         model.train()
         gen.manual_seed(step_seed(args.seed, step))
         batch = make_batch(photos.train, args.seed, step, args.batch, args.crop)
-        total, parts = batch_losses(model, teacher, batch, gen, weights, not args.fp32)
+        total, parts = batch_losses(model, teacher, batch, gen, weights, not args.fp32, args.label_threshold)
         opt.zero_grad(set_to_none=True)
         total.backward()
         gnorm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), GRAD_CLIP))
