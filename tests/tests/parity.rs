@@ -1,7 +1,10 @@
-//! Parity with the reference Python pipeline on `tests/data/parity/seeded`
-//! (MODEL.md §5): keypoints identical, descriptors within 1e-4, matches
-//! identical. Three levels: post-processing on the PyTorch tensors, tract
-//! against PyTorch, and the whole Rust pipeline from the PNGs.
+//! Parity with the reference Python pipeline (MODEL.md §5) on two fixture
+//! sets: `tests/data/parity/seeded` (seeded random weights, its own ONNX) and
+//! `tests/data/parity/trained` (the shipped weights; its manifest points at
+//! `runtime-std/models/liftfeat.onnx`). Keypoints identical, descriptors
+//! within 1e-4, matches identical. Three levels: post-processing on the
+//! PyTorch tensors, tract against PyTorch, and the whole Rust pipeline from
+//! the PNGs.
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 
@@ -106,19 +109,22 @@ fn check_matches(f: &Fixture, m: &Matches, tol: f32) {
     assert!(d <= tol, "similarities differ by {d:e}");
 }
 
-#[test]
-fn postprocessing_on_pytorch_tensors_matches_the_reference() {
-    let f = Fixture::seeded();
+/// Fixture set of the shipped weights.
+fn trained() -> Fixture {
+    Fixture::open("trained").unwrap()
+}
+
+fn postprocessing_on_pytorch_tensors(f: &Fixture) {
     let mut feats = Vec::new();
     for side in SIDES {
-        let mut ex = Extractor::new(FixtureBackend::new(&f, side), parity_config(&f)).unwrap();
-        let out = ex.extract(&image(&f, side)).unwrap();
+        let mut ex = Extractor::new(FixtureBackend::new(f, side), parity_config(f)).unwrap();
+        let out = ex.extract(&image(f, side)).unwrap();
         let input_diff = ex.backend().input_diff;
         assert_eq!(
             input_diff, 0.0,
             "{side}: preprocessing differs from the reference input"
         );
-        let dd = check_side(&f, side, &out, FLOAT_TOL);
+        let dd = check_side(f, side, &out, FLOAT_TOL);
         eprintln!(
             "(1) {side}: {} keypoints identical, descriptor max abs diff {dd:e}",
             out.len()
@@ -129,20 +135,18 @@ fn postprocessing_on_pytorch_tensors_matches_the_reference() {
         .unwrap()
         .match_features(&feats[0], &feats[1])
         .unwrap();
-    check_matches(&f, &m, FLOAT_TOL);
+    check_matches(f, &m, FLOAT_TOL);
     eprintln!("(1) {} matches identical", m.len());
 }
 
-#[test]
-fn top_k_on_pytorch_tensors_matches_the_reference() {
-    let f = Fixture::seeded();
+fn top_k_on_pytorch_tensors(f: &Fixture) {
     for side in SIDES {
-        let cfg = parity_config(&f).with_top_k(Some(f.manifest.top_k));
-        let mut ex = Extractor::new(FixtureBackend::new(&f, side), cfg).unwrap();
-        let out = ex.extract(&image(&f, side)).unwrap();
+        let cfg = parity_config(f).with_top_k(Some(f.manifest.top_k));
+        let mut ex = Extractor::new(FixtureBackend::new(f, side), cfg).unwrap();
+        let out = ex.extract(&image(f, side)).unwrap();
         assert_eq!(
             xy(&out),
-            reference_xy(&f, &format!("{side}/topk_keypoints")),
+            reference_xy(f, &format!("{side}/topk_keypoints")),
             "{side} top-k"
         );
         let scores: Vec<f32> = out.keypoints().iter().map(|k| k.score).collect();
@@ -151,20 +155,18 @@ fn top_k_on_pytorch_tensors_matches_the_reference() {
     }
 }
 
-/// Loads the seeded model at the fixture's padded size.
-fn seeded_model(f: &Fixture) -> Model {
+/// Loads the fixture's model at its padded size.
+fn fixture_model(f: &Fixture) -> Model {
     let p = f.manifest.padded_size;
     Model::from_path(f.model_path(), ModelConfig::new(p.height, p.width)).unwrap()
 }
 
-#[test]
-fn tract_pipeline_from_the_pngs_matches_the_reference() {
-    let f = Fixture::seeded();
-    let mut ex = Extractor::new(seeded_model(&f), parity_config(&f)).unwrap();
+fn tract_pipeline_from_the_pngs(f: &Fixture) {
+    let mut ex = Extractor::new(fixture_model(f), parity_config(f)).unwrap();
     let mut feats = Vec::new();
     for side in SIDES {
-        let out = ex.extract(&image(&f, side)).unwrap();
-        let reference = reference_xy(&f, &format!("{side}/keypoints"));
+        let out = ex.extract(&image(f, side)).unwrap();
+        let reference = reference_xy(f, &format!("{side}/keypoints"));
         let got = xy(&out);
         let missing = reference.iter().filter(|k| !got.contains(k)).count();
         let extra = got.iter().filter(|k| !reference.contains(k)).count();
@@ -173,7 +175,7 @@ fn tract_pipeline_from_the_pngs_matches_the_reference() {
             got.len(),
             reference.len()
         );
-        let dd = check_side(&f, side, &out, NETWORK_TOL);
+        let dd = check_side(f, side, &out, NETWORK_TOL);
         eprintln!("(3) {side}: keypoints identical, descriptor max abs diff {dd:e}");
         feats.push(out);
     }
@@ -181,14 +183,12 @@ fn tract_pipeline_from_the_pngs_matches_the_reference() {
         .unwrap()
         .match_features(&feats[0], &feats[1])
         .unwrap();
-    check_matches(&f, &m, DESCRIPTOR_TOL);
+    check_matches(f, &m, DESCRIPTOR_TOL);
     eprintln!("(3) {} matches identical", m.len());
 }
 
-#[test]
-fn tract_outputs_are_close_to_pytorch() {
-    let f = Fixture::seeded();
-    let mut model = seeded_model(&f);
+fn tract_outputs_close_to_pytorch(f: &Fixture) {
+    let mut model = fixture_model(f);
     for side in SIDES {
         let out = model.infer(&f.f32(&format!("{side}/input")).data).unwrap();
         let Logits::F32(logits) = out.logits else {
@@ -217,4 +217,44 @@ fn tract_outputs_are_close_to_pytorch() {
         assert!(n <= NETWORK_TOL, "{side}: normal map {n:e}");
         assert!(k <= LOGIT_TOL, "{side}: logits {k:e}");
     }
+}
+
+#[test]
+fn seeded_postprocessing_on_pytorch_tensors_matches_the_reference() {
+    postprocessing_on_pytorch_tensors(&Fixture::seeded());
+}
+
+#[test]
+fn seeded_top_k_on_pytorch_tensors_matches_the_reference() {
+    top_k_on_pytorch_tensors(&Fixture::seeded());
+}
+
+#[test]
+fn seeded_tract_pipeline_from_the_pngs_matches_the_reference() {
+    tract_pipeline_from_the_pngs(&Fixture::seeded());
+}
+
+#[test]
+fn seeded_tract_outputs_are_close_to_pytorch() {
+    tract_outputs_close_to_pytorch(&Fixture::seeded());
+}
+
+#[test]
+fn trained_postprocessing_on_pytorch_tensors_matches_the_reference() {
+    postprocessing_on_pytorch_tensors(&trained());
+}
+
+#[test]
+fn trained_top_k_on_pytorch_tensors_matches_the_reference() {
+    top_k_on_pytorch_tensors(&trained());
+}
+
+#[test]
+fn trained_tract_pipeline_from_the_pngs_matches_the_reference() {
+    tract_pipeline_from_the_pngs(&trained());
+}
+
+#[test]
+fn trained_tract_outputs_are_close_to_pytorch() {
+    tract_outputs_close_to_pytorch(&trained());
 }

@@ -3,6 +3,8 @@
     python -m tools.liftfeat.fixtures --make-images        # once, from data/eval
     python -m tools.liftfeat.fixtures --seeded --out tests/data/parity/seeded
     python -m tools.liftfeat.fixtures --checkpoint X.pth --out tests/data/parity/trained
+    python -m tools.liftfeat.fixtures --checkpoint runtime-std/models/liftfeat.pth \
+        --onnx runtime-std/models/liftfeat.onnx --out tests/data/parity/trained   # no ONNX copy
 
 Inputs are the two committed 160x120 RGB PNGs of tests/data/images (the first
 rectified OAK-D pair of stereodemo 0.7, MIT). Every array is written as raw
@@ -11,6 +13,7 @@ little-endian C-order binary and described in ``manifest.json``.
 
 import argparse
 import json
+import os
 import pathlib
 import sys
 
@@ -98,14 +101,24 @@ def decision_margins(logits, threshold=ref.DETECTION_THRESHOLD) -> dict:
     }
 
 
-def generate(out: pathlib.Path, checkpoint=None, seed=None) -> dict:
-    """Write the fixtures of one model into ``out``; return the manifest."""
+def generate(out: pathlib.Path, checkpoint=None, seed=None, onnx=None) -> dict:
+    """Write the fixtures of one model into ``out``; return the manifest.
+
+    With ``onnx`` (an existing export of the same weights, e.g. the shipped
+    dynamic model) no ONNX copy is written: the manifest names that file by
+    its path relative to ``out``, and onnxruntime checks it against PyTorch.
+    """
     out.mkdir(parents=True, exist_ok=True)
     model = build_model(checkpoint, seed)
     w0, h0 = IMAGE_SIZE
     hp, wp = ref.padded_size(h0, w0)
-    model_file = f"liftfeat_{'seeded' if checkpoint is None else 'trained'}_{hp}x{wp}.onnx"
-    export(model, out / model_file, hp, wp)
+    if onnx is None:
+        model_file = f"liftfeat_{'seeded' if checkpoint is None else 'trained'}_{hp}x{wp}.onnx"
+        export(model, out / model_file, hp, wp)
+    else:
+        if not pathlib.Path(onnx).is_file():
+            raise FileNotFoundError(f"{onnx}: no such ONNX model")
+        model_file = os.path.relpath(pathlib.Path(onnx).resolve(), out.resolve())
     writer = Writer(out)
     features, onnx_diff, margins = {}, {}, {}
     for side in PAIR:
@@ -164,6 +177,8 @@ def main(argv=None) -> int:
     mode.add_argument("--checkpoint", type=pathlib.Path, help="authors'-format checkpoint")
     parser.add_argument("--seed", type=int, default=FIXTURE_SEED)
     parser.add_argument("--out", type=pathlib.Path)
+    parser.add_argument("--onnx", type=pathlib.Path,
+                        help="existing ONNX of the same weights to reference instead of writing a copy")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     try:
@@ -172,7 +187,7 @@ def main(argv=None) -> int:
             return 0
         if args.out is None:
             parser.error("--out is required")
-        m = generate(args.out, args.checkpoint, None if args.checkpoint else args.seed)
+        m = generate(args.out, args.checkpoint, None if args.checkpoint else args.seed, args.onnx)
     except (OSError, RuntimeError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
