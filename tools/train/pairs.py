@@ -35,12 +35,18 @@ class Pair:
 
 @dataclass
 class PairBatch:
-    """A batch of pairs as tensors: img1/img2 are B x 1 x S x S."""
+    """A batch of pairs as tensors: img1/img2 are B x 1 x S x S.
+
+    normals / normal_valid (optional): labels of the 2B images in model order
+    (all first views, then all second views), 2B x 3 x S x S and 2B x S x S.
+    """
 
     img1: torch.Tensor
     img2: torch.Tensor
     idx1: list[torch.Tensor] = field(default_factory=list)
     idx2: list[torch.Tensor] = field(default_factory=list)
+    normals: torch.Tensor | None = None
+    normal_valid: torch.Tensor | None = None
 
 
 def make_pair(src: np.ndarray, rng: np.random.Generator, crop: int,

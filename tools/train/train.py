@@ -2,10 +2,13 @@
 
     python -m tools.train.train --out runs/NAME [--resume] [--steps N]
         [--crop 256] [--batch 8] [--threads 1] [--images data/train_images]
+        [--rendered-pairs 2] [--depth-dir DIR --depth-pairs 2]
 
 Every step draws a seeded batch of pairs (a pure function of seed and step),
 runs the student on both views, the frozen teacher on both views, and
-minimises the weighted sum of the losses in tools.train.losses. Writes
+minimises the weighted sum of the losses in tools.train.losses. With
+--rendered-pairs / --depth-dir each step adds pairs with normal labels
+(tools.train.depth_pairs) and the normal angular loss on them. Writes
 runs/NAME/last.pth (resume point), best.pth (plain state_dict with the best
 held-out accuracy) and log.jsonl.
 """
@@ -27,7 +30,9 @@ from tools.liftfeat.model import LiftFeat, TrainOutputs
 
 from . import checkpoint, losses
 from .images import DEFAULT_IMAGE_DIR, load_photos
+from .depth_pairs import append, load_depth_dir, normal_pairs
 from .metrics import mnn_cell_accuracy
+from .normals import normal_angular_loss
 from .pairs import PairBatch, heldout_pairs, make_batch, stack
 from .teacher import TEACHER_THRESHOLD, XFeatTeacher, keypoint_labels
 
@@ -57,6 +62,8 @@ class LossWeights:
     desc_distill: float = 10.0
     desc_lifted: float = 0.25
     desc_raw: float = 0.25
+    #: Normal angular loss (MODEL.md section 6), on the labelled pixels only.
+    normal: float = 2.0
 
 
 def parse_weights(text: str) -> LossWeights:
@@ -94,11 +101,18 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="loss weights, e.g. desc_distill=10,desc_lifted=0.25")
     p.add_argument("--label-threshold", type=float, default=TEACHER_THRESHOLD,
                    help="teacher heatmap threshold of the keypoint NLL labels")
+    p.add_argument("--rendered-pairs", type=int, default=0,
+                   help="rendered 3D pairs (tools.render) added to each batch, with normal labels")
+    p.add_argument("--depth-dir", type=Path,
+                   help="images with .npy depth maps (layout: tools/train/depth_pairs.py)")
+    p.add_argument("--depth-pairs", type=int, default=2, help="pairs from --depth-dir per batch")
     p.add_argument("--heldout-pairs", type=int, default=HELDOUT_PAIRS)
     p.add_argument("--heldout-crop", type=int, default=HELDOUT_CROP)
     args = p.parse_args(argv)
     if args.crop % 32 != 0 or args.crop <= 0:
         p.error("--crop must be a positive multiple of 32")
+    if args.rendered_pairs < 0 or args.depth_pairs < 0:
+        p.error("--rendered-pairs and --depth-pairs must be >= 0")
     return args
 
 
@@ -135,6 +149,8 @@ def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
     parts["desc_lifted"] = losses.pair_descriptor_loss(lifted[:b], lifted[b:], batch.idx1, batch.idx2)
     raw = losses.cells(out.raw)
     parts["desc_raw"] = losses.pair_descriptor_loss(raw[:b], raw[b:], batch.idx1, batch.idx2)
+    if batch.normals is not None:
+        parts["normal"] = normal_angular_loss(out.normals, batch.normals, batch.normal_valid)
     total = sum(getattr(w, k) * v for k, v in parts.items())
     return total, {k: float(v.detach()) for k, v in parts.items()}
 
@@ -191,6 +207,12 @@ def main(argv=None) -> None:
         checkpoint.load(args.init, model)
     weights = args.weights
     gen = torch.Generator()
+    textures = None
+    if args.rendered_pairs:
+        from tools.render.textures import training_textures
+        textures = training_textures(args.images)
+    depth_items = load_depth_dir(args.depth_dir, args.crop) if args.depth_dir else None
+    depth_count = args.depth_pairs if depth_items else 0
 
     def log(rec: dict) -> None:
         with open(log_path, "a") as f:
@@ -210,6 +232,9 @@ def main(argv=None) -> None:
         model.train()
         gen.manual_seed(step_seed(args.seed, step))
         batch = make_batch(photos.train, args.seed, step, args.batch, args.crop)
+        if args.rendered_pairs or depth_count:
+            batch = append(batch, normal_pairs(args.seed, step, args.crop, textures, args.rendered_pairs,
+                                               depth_items, depth_count))
         total, parts = batch_losses(model, teacher, batch, gen, weights, not args.fp32, args.label_threshold)
         opt.zero_grad(set_to_none=True)
         total.backward()
