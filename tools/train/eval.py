@@ -138,6 +138,8 @@ def main(argv=None) -> None:
                    help="detection threshold of our model (default: the reference 0.1)")
     p.add_argument("--extra-threshold", type=float, default=None,
                    help="also report our model at this detection threshold (labelled)")
+    p.add_argument("--skip-peers", action="store_true",
+                   help="evaluate only our model (no XFeat / ORB / SIFT rows; faster)")
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -156,7 +158,8 @@ def main(argv=None) -> None:
                **({} if args.extra_threshold is None else {
                    f"ours (lifted R, thr {args.extra_threshold})": OursExtractor(fwd, threshold=args.extra_threshold),
                    f"ours (raw M, thr {args.extra_threshold})": OursExtractor(fwd, "raw", threshold=args.extra_threshold)}),
-               "xfeat": XFeatExtractor(), "orb": CvExtractor("orb"), "sift": CvExtractor("sift")}
+               **({} if args.skip_peers else {
+                   "xfeat": XFeatExtractor(), "orb": CvExtractor("orb"), "sift": CvExtractor("sift")})}
     sets = {"synthetic (held-out)": synth}
     for name, a, b, h in real_pairs(args.eval_dir):
         sets[name] = [(name, a, b, h)]
