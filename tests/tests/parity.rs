@@ -139,18 +139,30 @@ fn postprocessing_on_pytorch_tensors(f: &Fixture) {
     eprintln!("(1) {} matches identical", m.len());
 }
 
+/// Reference top-k of `side` as ((x, y), score), sorted by descending score.
+///
+/// With fewer keypoints than k the Python reference applies no top-k and
+/// leaves them in row-major order; a stable sort by descending score gives
+/// the order top-k defines (ties keep row-major order), which is a no-op on
+/// an already sorted list.
+fn reference_top_k(f: &Fixture, side: &str) -> Vec<((i32, i32), f32)> {
+    let xy = reference_xy(f, &format!("{side}/topk_keypoints"));
+    let scores = f.f32(&format!("{side}/topk_scores")).data;
+    assert_eq!(xy.len(), scores.len(), "{side}: top-k arrays");
+    let mut out: Vec<_> = xy.into_iter().zip(scores).collect();
+    out.sort_by(|a, b| b.1.total_cmp(&a.1));
+    out
+}
+
 fn top_k_on_pytorch_tensors(f: &Fixture) {
     for side in SIDES {
         let cfg = parity_config(f).with_top_k(Some(f.manifest.top_k));
         let mut ex = Extractor::new(FixtureBackend::new(f, side), cfg).unwrap();
         let out = ex.extract(&image(f, side)).unwrap();
-        assert_eq!(
-            xy(&out),
-            reference_xy(f, &format!("{side}/topk_keypoints")),
-            "{side} top-k"
-        );
+        let (want_xy, want_scores): (Vec<_>, Vec<_>) = reference_top_k(f, side).into_iter().unzip();
+        assert_eq!(xy(&out), want_xy, "{side} top-k");
         let scores: Vec<f32> = out.keypoints().iter().map(|k| k.score).collect();
-        let d = max_abs_diff(&scores, &f.f32(&format!("{side}/topk_scores")).data);
+        let d = max_abs_diff(&scores, &want_scores);
         assert!(d <= FLOAT_TOL, "{side} top-k scores differ by {d:e}");
     }
 }
