@@ -7,6 +7,9 @@ strictly into tools.liftfeat.model.LiftFeat; it doubles as the resume point:
 `python -m tools.train.train --init runtime-std/models/liftfeat.pth ...`),
 liftfeat.onnx (dynamic H/W export, checked in onnxruntime at two sizes by the
 exporter) and liftfeat-int8.onnx (static int8 QDQ of a fixed 480x640 export).
+Ship a checkpoint after `python -m tools.train.calibrate` (the keypoint
+softmax calibrated for the runtime's 0.1 threshold), then regenerate
+SHA256SUMS: `cd runtime-std/models && sha256sum liftfeat.onnx liftfeat-int8.onnx liftfeat.pth > SHA256SUMS`.
 """
 
 from __future__ import annotations
