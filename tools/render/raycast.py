@@ -24,6 +24,8 @@ NEAR = 1e-3
 EDGE_ON = 1e-9
 #: Largest image side accepted (pixels, before supersampling).
 MAX_SIDE = 8192
+#: Largest number of (sub)pixel rays of one render.
+MAX_RAYS = 1 << 24
 
 
 @dataclass
@@ -52,6 +54,16 @@ def _check(k: np.ndarray, t: np.ndarray, size: tuple[int, int], supersample: int
         raise ValueError(f"size must be (width, height) in 1..{MAX_SIDE}, got {size}")
     if supersample < 1 or supersample % 2 == 0:
         raise ValueError(f"supersample must be odd and >= 1, got {supersample}")
+    if w * h * supersample ** 2 > MAX_RAYS:
+        raise ValueError(f"{w}x{h} with supersample {supersample} exceeds {MAX_RAYS} rays")
+
+
+def _check_scene(scene: Scene) -> None:
+    if any(not 0 <= q.texture < len(scene.textures) for q in scene.quads):
+        raise ValueError("a rectangle refers to a texture the scene does not have")
+    values = np.array([*np.ravel(scene.light), scene.ambient, scene.background], np.float64)
+    if not np.all(np.isfinite(values)) or not 0 <= scene.ambient <= 1:
+        raise ValueError("scene light, ambient (0..1) and background must be finite")
 
 
 def _rays(k: np.ndarray, n: int, axis: int, s: int) -> np.ndarray:
@@ -75,6 +87,26 @@ def _plane_coords(o, eu, ev, x, y):
         a = (z * (eu[0] * x + eu[1] * y + eu[2]) - o @ eu) / (eu @ eu)
         b = (z * (ev[0] * x + ev[1] * y + ev[2]) - o @ ev) / (ev @ ev)
     return z, a, b
+
+
+def _visit(o, eu, ev, x, y, zw, iw, qi) -> None:
+    """Z-buffer one rectangle into the window views `zw` / `iw` (rays x: cols, y: rows).
+
+    The per-ray terms are split into a column part and a row part so that
+    each full-window array costs one broadcast add.
+    """
+    n = _cross(eu, ev)
+    inv_u, inv_v = 1.0 / (eu @ eu), 1.0 / (ev @ ev)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = (n @ o) / ((n[0] * x + n[2])[None, :] + (n[1] * y)[:, None])
+        a = z * ((eu[0] * inv_u * x + eu[2] * inv_u)[None, :] + (eu[1] * inv_u * y)[:, None])
+        a -= (o @ eu) * inv_u
+        hit = (z > NEAR) & (z < zw) & (a >= 0) & (a <= 1)
+        b = z * ((ev[0] * inv_v * x + ev[2] * inv_v)[None, :] + (ev[1] * inv_v * y)[:, None])
+        b -= (o @ ev) * inv_v
+    hit &= (b >= 0) & (b <= 1)
+    zw[hit] = z[hit]
+    iw[hit] = qi
 
 
 def _window(corners: np.ndarray, xs: np.ndarray, ys: np.ndarray):
@@ -105,11 +137,13 @@ def render_layers(scene: Scene, k: np.ndarray, t: np.ndarray, size: tuple[int, i
     """Image, depth and visible-rectangle index of `scene` seen by (K, T) at `size` = (w, h).
 
     Raises:
-        ValueError: malformed K / T / size / supersample (see `render`).
+        ValueError: malformed K / T / size / supersample (see `render`), or a
+            scene with a missing texture or non-finite light / ambient / background.
     """
     k = np.asarray(k, np.float64)
     t = np.asarray(t, np.float64)
     _check(k, t, size, supersample)
+    _check_scene(scene)
     w, h = int(size[0]), int(size[1])
     s = int(supersample)
     xs, ys = _rays(k, w, 0, s), _rays(k, h, 1, s)
@@ -123,11 +157,7 @@ def render_layers(scene: Scene, k: np.ndarray, t: np.ndarray, size: tuple[int, i
         if win is None:
             continue
         r0, r1, c0, c1 = win
-        z, a, b = _plane_coords(o, eu, ev, xs[None, c0:c1], ys[r0:r1, None])
-        zw = zbuf[r0:r1, c0:c1]
-        hit = (z > NEAR) & (a >= 0) & (a <= 1) & (b >= 0) & (b <= 1) & (z < zw)
-        zw[hit] = z[hit]
-        ids[r0:r1, c0:c1][hit] = qi
+        _visit(o, eu, ev, xs[c0:c1], ys[r0:r1], zbuf[r0:r1, c0:c1], ids[r0:r1, c0:c1], qi)
     img = _shade(scene, t, cams, ids, xs, ys, k, s)
     mid = s // 2
     image = img.reshape(h, s, w, s).mean(axis=(1, 3))
@@ -172,8 +202,13 @@ def render(scene: Scene, k: np.ndarray, t: np.ndarray, size: tuple[int, int],
 
     Raises:
         ValueError: K not [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0,
-            T not a finite 4x4, size outside 1..MAX_SIDE, supersample even or < 1.
+            T not a finite 4x4, size outside 1..MAX_SIDE, supersample even or < 1,
+            more than MAX_RAYS rays, or a malformed scene (see `render_layers`).
     """
     layers = render_layers(scene, k, t, size, supersample)
-    image = np.clip(np.rint(layers.image * PIXEL_MAX), 0, PIXEL_MAX).astype(np.uint8)
-    return image, layers.depth
+    return to_uint8(layers.image), layers.depth
+
+
+def to_uint8(image: np.ndarray) -> np.ndarray:
+    """A [0, 1] float image as rounded uint8."""
+    return np.clip(np.rint(image * PIXEL_MAX), 0, PIXEL_MAX).astype(np.uint8)

@@ -10,6 +10,7 @@ from tools.render.correspond import correspondences  # noqa: E402
 from tools.render.pair import cell_matches, normal_labels, random_pair  # noqa: E402
 from tools.render.raycast import render, render_layers  # noqa: E402
 from tools.render.scenes import Scene, make_quad, random_scene  # noqa: E402
+from tools.render.surface import geometric_normals  # noqa: E402
 from tools.render.textures import make_texture  # noqa: E402
 
 SIZE = (96, 72)
@@ -159,10 +160,26 @@ def test_rendered_plane_normals_match_the_analytic_finite_difference_normal():
     cos = np.clip(np.sum(normals * ref, axis=0)[ok], -1, 1)
     assert np.degrees(np.arccos(cos)).max() < 0.05
     assert np.all(normals[0][ok] < 0)
-    # The formula is not scale-free: metric depth makes the tilt look small.
+    # The formula is not scale-free: metric depth makes the 35 deg tilt look small.
     tilt = np.degrees(np.arccos(normals[2][ok])).mean()
     tilt_scaled = np.degrees(np.arccos(normal_labels(depth, K[0, 0])[0][2][ok])).mean()
     assert tilt < 5.0 < tilt_scaled
+
+
+def test_geometric_normals_and_log_depth_labels_match_the_true_plane_normal():
+    pytest.importorskip("torch")
+    a = np.deg2rad(35.0)
+    n = np.array([-np.sin(a), 0.0, np.cos(a)])
+    eu = np.array([np.cos(a), 0.0, np.sin(a)]) * 20.0
+    ev = np.array([0.0, -20.0, 0.0])
+    scene = _plane_scene([make_quad(n * 3.0 - eu / 2 - ev / 2, eu, ev, 0, (0, 0, 128, 128))])
+    layers = render_layers(scene, K, IDENTITY, SIZE)
+    geo, ok = geometric_normals(scene, IDENTITY, layers.quad)
+    assert ok.all() and np.allclose(geo.reshape(3, -1).T, n, atol=1e-6)
+    labels, _ = normal_labels(layers.depth, label_input="log", focal=K[0, 0])
+    # (f / 2) log Z has the true normal's finite differences at the principal point.
+    centre = labels[:, int(K[1, 2]), int(K[0, 2])]
+    assert np.degrees(np.arccos(np.clip(centre @ n, -1, 1))) < 1.0
 
 
 def test_mip_mapping_removes_aliasing_of_a_fine_checkerboard():
@@ -193,6 +210,10 @@ def test_bad_inputs_raise_clear_errors():
         render(scene, K * np.nan, IDENTITY, SIZE)
     with pytest.raises(ValueError, match="size"):
         render(scene, K, IDENTITY, (0, 10))
+    with pytest.raises(ValueError, match="rays"):
+        render(scene, K, IDENTITY, (8000, 8000))
+    with pytest.raises(ValueError, match="texture"):
+        render(_plane_scene([_wall(3.0, tex=3)]), K, IDENTITY, SIZE)
     with pytest.raises(ValueError, match="orthogonal"):
         make_quad([0, 0, 1], [1, 0, 0], [1, 1, 0], 0, (0, 0, 1, 1))
     with pytest.raises(ValueError, match="texture"):
@@ -218,3 +239,39 @@ def test_random_pairs_are_a_function_of_the_seed():
     c = random_pair(np.random.default_rng(12), textures, size=(64, 64))
     assert np.array_equal(a.image0, b.image0) and np.array_equal(a.depth1, b.depth1)
     assert not np.array_equal(a.image0, c.image0)
+
+
+def test_negative_texture_extent_mirrors_the_texture():
+    tex = _noise_texture(3, blur=1.0)
+    k = centred_intrinsics(SIZE, 60.0)
+    plain = make_quad([-1, -1, 2.0], [2, 0, 0], [0, 2, 0], 0, (0, 0, 128, 128))
+    mirrored = make_quad([-1, -1, 2.0], [2, 0, 0], [0, 2, 0], 0, (128, 0, -128, 128))
+    a = render_layers(_plane_scene([plain], [tex]), k, IDENTITY, SIZE).image
+    b = render_layers(_plane_scene([mirrored], [tex]), k, IDENTITY, SIZE).image
+    assert a.std() > 0.05
+    assert np.abs(a - b[:, ::-1]).max() < 1e-4
+    assert np.abs(a - b).mean() > 0.05
+
+
+def test_cell_matches_of_a_shifted_plane_equal_the_homography_cell_matches():
+    from tools.render.pair import RenderedPair
+    from tools.train.homography import cell_correspondence
+
+    side, z_plane, shift_px = 64, 4.0, 16.0
+    k = intrinsics(80.0, 80.0, (side - 1) / 2, (side - 1) / 2)
+    # Moving the camera by -dx shifts the image content by +shift_px.
+    t1 = pose(np.eye(3), [shift_px * z_plane / k[0, 0], 0.0, 0.0])
+    scene = _plane_scene([_wall(z_plane)])
+    l0 = render_layers(scene, k, IDENTITY, (side, side))
+    l1 = render_layers(scene, k, t1, (side, side))
+    xy01, v01 = correspondences(l0.depth, k, IDENTITY, t1, l1.depth)
+    xy10, v10 = correspondences(l1.depth, k, t1, IDENTITY, l0.depth)
+    assert np.allclose(xy01[v01][:, 0] - np.nonzero(v01)[1], shift_px, atol=1e-4)
+    none = np.zeros((3, side, side), np.float32)
+    p = RenderedPair(l0.image, l1.image, l0.depth, l1.depth, k, IDENTITY, t1, xy01, v01,
+                     xy10, v10, none, v01, none, v10, l0.quad, l1.quad, scene)
+    idx0, idx1 = cell_matches(p)
+    h = np.array([[1.0, 0.0, shift_px], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    ref0, ref1 = cell_correspondence(h, side)
+    assert len(idx0) == (side // 8) * (side // 8 - 2)
+    assert np.array_equal(idx0, ref0) and np.array_equal(idx1, ref1)

@@ -7,7 +7,8 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
-from tools.render.check import pair_errors, read_sequence, rotation_angle_deg  # noqa: E402
+from tools.render.check import (exact_corridor_errors, pair_errors, read_sequence,  # noqa: E402
+                                rotation_angle_deg)
 from tools.render.sequence import FIXTURE_TEXTURES, SKIMAGE_DIR, corridor, trajectory  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -72,3 +73,12 @@ def test_fixture_frames_reproduce_when_the_textures_are_fetched():
                       SIZE, SUPERSAMPLE)
     committed = cv2.imread(str(FIXTURE / "000000.png"), cv2.IMREAD_GRAYSCALE)
     assert np.abs(image.astype(int) - committed).mean() < 0.5
+
+
+def test_exact_correspondences_of_the_corridor_give_the_poses_file_motion():
+    cv2.setRNGSeed(0)
+    _, poses, _ = read_sequence(FIXTURE)
+    results = exact_corridor_errors(poses, SIZE, SEED)
+    assert len(results) == FRAMES - 1
+    for r_err, t_err, inliers in results:
+        assert r_err < 0.05 and t_err < 0.1 and inliers > 400
