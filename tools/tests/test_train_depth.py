@@ -109,3 +109,16 @@ def test_batch_losses_include_the_normal_term(tmp_path):
     _, parts0 = batch_losses(model, teacher, stack([make_pair(_texture(6, 200), rng, CROP)]),
                                      torch.Generator().manual_seed(0), LossWeights(), bf16=False)
     assert "normal" not in parts0
+
+
+def test_rendered_pair_has_labels_on_both_views():
+    from tools.render.textures import make_texture
+
+    textures = [make_texture(np.stack([_texture(s, 128)] * 3, axis=2), f"t{s}") for s in (1, 2)]
+    p = depth_pairs.rendered_pair(textures, np.random.default_rng(4), CROP, photo_cfg=None)
+    assert p.img1.shape == p.img2.shape == (CROP, CROP)
+    assert p.normals.shape == (2, 3, CROP, CROP) and p.valid.shape == (2, CROP, CROP)
+    assert p.valid[0].any() and p.valid[1].any()
+    norms = np.linalg.norm(p.normals[0][:, p.valid[0]], axis=0)
+    assert np.allclose(norms, 1.0, atol=1e-5)
+    assert len(p.idx1) == len(p.idx2) > 0
