@@ -82,6 +82,29 @@ pub enum Error {
         /// The operating system's reason.
         source: std::io::Error,
     },
+    /// A model's SHA-256 digest differs from the one recorded for it.
+    #[error(
+        "model {model} failed its checksum: SHA-256 {found}, expected {expected} \
+         (recorded in {listed_in}); the file is corrupt or not the one listed"
+    )]
+    ModelChecksum {
+        /// The model file, or `"embedded model"`.
+        model: String,
+        /// The recorded digest (hex).
+        expected: String,
+        /// The digest of the bytes loaded (hex).
+        found: String,
+        /// Where the recorded digest comes from.
+        listed_in: String,
+    },
+    /// A checksum file next to a model cannot be read or parsed.
+    #[error("checksum file {path}: {reason}")]
+    ModelChecksumFile {
+        /// The sidecar or `SHA256SUMS` file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// The bytes are not a valid ONNX model, or tract cannot type or optimise it.
     #[error("invalid model: {0}")]
     ModelInvalid(String),

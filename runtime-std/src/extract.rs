@@ -8,13 +8,29 @@ use liftfeat_core::sample::Interpolation;
 use liftfeat_core::view::GridSize;
 
 use crate::error::{Error, Result};
-use crate::features::Features;
+use crate::features::{EmptyReason, Features};
 use crate::image::{check_size, DEFAULT_MAX_PIXELS};
 use crate::image_view::ImageView;
 use crate::model::Model;
 use crate::postprocess::PostProcessor;
 use crate::preprocess::{Preprocessor, ResizeMode};
 use crate::to_view::ToImageView;
+
+/// Smallest image side, in pixels, that the network is run on: one network
+/// cell. Smaller images give no keypoints ([`EmptyReason::TooSmall`]).
+pub const MIN_IMAGE_SIDE: usize = liftfeat_core::CELL;
+
+/// Whether the `valid` top-left part of the network input (row stride
+/// `stride`) holds one value only.
+fn is_uniform(input: &[f32], valid: GridSize, stride: usize) -> bool {
+    let Some(&first) = input.first() else {
+        return true;
+    };
+    input
+        .chunks(stride)
+        .take(valid.height)
+        .all(|row| row.iter().take(valid.width).all(|&v| v == first))
+}
 
 /// Settings of an [`Extractor`]. [`Default`] is the reference extractor
 /// (parity mode: every keypoint above 0.1 after a 5x5 NMS, bicubic sampling).
@@ -26,6 +42,12 @@ pub struct ExtractConfig {
     /// Half-size of the NMS window (2 = 5x5).
     pub nms_radius: usize,
     /// `Some(k)`: the k best keypoints by score; `None`: all (parity mode).
+    ///
+    /// Capacity: with `Some(k)` a frame keeps at most `k` keypoints, and
+    /// [`Features::detected`] says how many passed before the cut
+    /// ([`Features::truncated`]). With `None` every keypoint is kept; their
+    /// number is bounded by the image (fewer than `1 / threshold + 1` per
+    /// 8 x 8 cell, at most 64), and the buffers are sized for that bound.
     pub top_k: Option<usize>,
     /// Interpolation of descriptors and normals at keypoints.
     pub interpolation: Interpolation,
@@ -216,11 +238,24 @@ where
         check_size(image.width(), image.height(), self.config.max_pixels)?;
         let input = self.backend.input_size();
         self.input.resize(input.area().unwrap_or(0), 0.0);
+        out.clear(GridSize::new(image.height(), image.width()));
+        if image.width() < MIN_IMAGE_SIDE || image.height() < MIN_IMAGE_SIDE {
+            out.empty = Some(EmptyReason::TooSmall);
+            return Ok(StageTimings {
+                preprocess: t0.elapsed(),
+                ..StageTimings::default()
+            });
+        }
         let placement = self
             .pre
             .run(image, input, self.config.resize, &mut self.input)?;
-        out.len = 0;
-        out.image = GridSize::new(image.height(), image.width());
+        if is_uniform(&self.input, placement.valid, input.width) {
+            out.empty = Some(EmptyReason::UniformImage);
+            return Ok(StageTimings {
+                preprocess: t0.elapsed(),
+                ..StageTimings::default()
+            });
+        }
         let t1 = Instant::now();
         let outputs = self.backend.infer(&self.input)?;
         let t2 = Instant::now();

@@ -3,6 +3,31 @@
 use liftfeat_core::view::GridSize;
 use liftfeat_core::{Keypoint, DESCRIPTOR_DIM, NORMAL_CHANNELS};
 
+/// Why a frame has no keypoints ([`Features::empty_reason`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum EmptyReason {
+    /// Every pixel has the same gray value: there is no structure to detect,
+    /// and the network (whose instance normalisation maps any constant image
+    /// to the same input) is not run.
+    UniformImage,
+    /// A side is shorter than [`crate::extract::MIN_IMAGE_SIDE`] pixels (one
+    /// network cell): no cell of the image holds a keypoint. The network is not run.
+    TooSmall,
+    /// The network ran and no pixel scored above the threshold.
+    NoneAboveThreshold,
+}
+
+impl std::fmt::Display for EmptyReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            EmptyReason::UniformImage => "uniform image",
+            EmptyReason::TooSmall => "image side below 8 pixels",
+            EmptyReason::NoneAboveThreshold => "no score above the threshold",
+        })
+    }
+}
+
 /// Keypoints with their descriptors and normals, in pixels of the original
 /// image. Reuse one value with [`crate::Extractor::extract_into`]: its
 /// buffers keep their capacity, so later frames of the same size allocate nothing.
@@ -15,6 +40,9 @@ pub struct Features {
     pub(crate) normals: Vec<f32>,
     pub(crate) len: usize,
     pub(crate) image: GridSize,
+    /// Keypoints that passed threshold and NMS, before any top-k cut.
+    pub(crate) detected: usize,
+    pub(crate) empty: Option<EmptyReason>,
 }
 
 impl Features {
@@ -31,6 +59,22 @@ impl Features {
     /// Whether there are no keypoints.
     pub fn is_empty(&self) -> bool {
         self.len == 0
+    }
+
+    /// Keypoints that passed the threshold and NMS before the top-k cut:
+    /// equal to [`Features::len`] unless [`Features::truncated`].
+    pub fn detected(&self) -> usize {
+        self.detected
+    }
+
+    /// Whether top-k dropped keypoints (`detected() > len()`).
+    pub fn truncated(&self) -> bool {
+        self.detected > self.len
+    }
+
+    /// Why there are no keypoints (`None` when there are some).
+    pub fn empty_reason(&self) -> Option<EmptyReason> {
+        self.empty
     }
 
     /// Size of the image the features come from (original pixels).
@@ -63,11 +107,18 @@ impl Features {
         &self.normals[..self.len * NORMAL_CHANNELS]
     }
 
+    /// No keypoints, for an image of size `image`.
+    pub(crate) fn clear(&mut self, image: GridSize) {
+        self.len = 0;
+        self.detected = 0;
+        self.empty = None;
+        self.image = image;
+    }
+
     /// Makes every buffer hold `capacity` keypoints and clears the set.
     /// Allocates only when the capacity grows.
     pub(crate) fn prepare(&mut self, capacity: usize, image: GridSize) {
-        self.len = 0;
-        self.image = image;
+        self.clear(image);
         if self.keypoints.len() < capacity {
             self.keypoints.resize(capacity, Keypoint::default());
             self.descriptors.resize(capacity * DESCRIPTOR_DIM, 0.0);
@@ -81,6 +132,8 @@ impl Features {
 impl PartialEq for Features {
     fn eq(&self, other: &Self) -> bool {
         self.image == other.image
+            && self.detected == other.detected
+            && self.empty == other.empty
             && self.keypoints() == other.keypoints()
             && self.descriptors() == other.descriptors()
             && self.descriptors_i8() == other.descriptors_i8()

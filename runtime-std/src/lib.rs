@@ -29,9 +29,28 @@
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |
 //!
 //! # Threads
-//! [`Model`] and [`Extractor`] are `Send`; each runs one frame at a time.
-//! Give each thread its own extractor, with a model from [`Model::fork`]
-//! (shares the optimised network, costs no re-loading).
+//! [`Model`] and [`Extractor`] are `Send` but not shared: each runs one frame
+//! at a time through `&mut self`. Supported, and tested bit for bit against
+//! a sequential run (`tests/tests/concurrency.rs`):
+//! - one [`Extractor`] per thread with a model from [`Model::fork`] (shares
+//!   the optimised network read-only through an `Arc`; no re-loading);
+//! - one [`Extractor`] per thread with its own [`Model::from_bytes`] /
+//!   [`Model::embedded`] (independent copies; costs a load per thread).
+//!
+//! Sharing one [`Extractor`] or [`Model`] between threads needs a lock
+//! (`Mutex<Extractor>`): frames then run one after another. A [`Matcher`]
+//! holds scratch memory and is likewise one per thread.
+//!
+//! # Degenerate images
+//! [`Extractor::extract`] gives a defined result for every image it accepts:
+//! - uniform (every gray value equal): no keypoints,
+//!   [`Features::empty_reason`] = [`EmptyReason::UniformImage`], network not run;
+//! - a side below [`MIN_IMAGE_SIDE`] (8 px): no keypoints, [`EmptyReason::TooSmall`];
+//! - small (8 to 31 px) or extreme aspect ratios (e.g. 4096 x 8): padded to
+//!   multiples of 32 as the reference does, keypoints only inside the image;
+//! - no score above the threshold (e.g. pure noise at a high threshold):
+//!   [`EmptyReason::NoneAboveThreshold`];
+//! - empty or too large: [`Error::EmptyImage`], [`Error::ImageTooLarge`].
 //!
 //! # Features
 //! - `embedded-model`: compiles the trained default model into the library
@@ -53,10 +72,10 @@ pub mod preprocess;
 pub mod to_view;
 
 #[cfg(feature = "embedded-model")]
-pub use embedded::EMBEDDED_MODEL;
+pub use embedded::{verify_embedded_model, EMBEDDED_MODEL, EMBEDDED_MODEL_SHA256};
 pub use error::{Error, Result};
-pub use extract::{ExtractConfig, Extractor, StageTimings};
-pub use features::Features;
+pub use extract::{ExtractConfig, Extractor, StageTimings, MIN_IMAGE_SIDE};
+pub use features::{EmptyReason, Features};
 pub use image::{Image, DEFAULT_MAX_PIXELS};
 pub use image_view::{ImageView, PixelFormat};
 pub use liftfeat_core::detect::{DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD};

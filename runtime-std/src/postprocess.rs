@@ -8,10 +8,10 @@ use liftfeat_core::backend::NetworkOutputs;
 use liftfeat_core::detect::{self, DetectConfig, DetectMode};
 use liftfeat_core::sample::{sample_descriptors, sample_normals, Interpolation};
 use liftfeat_core::view::GridSize;
-use liftfeat_core::{quant, CELL, DESCRIPTOR_DIM, NORMAL_CHANNELS};
+use liftfeat_core::{quant, Error as CoreError, CELL, DESCRIPTOR_DIM, NORMAL_CHANNELS};
 
 use crate::error::Result;
-use crate::features::Features;
+use crate::features::{EmptyReason, Features};
 use crate::preprocess::Placement;
 
 /// Pixels of one cell: a cell never holds more keypoints than this.
@@ -58,6 +58,30 @@ pub(crate) fn max_keypoints(cfg: &DetectConfig, cells: GridSize, valid: GridSize
 }
 
 impl PostProcessor {
+    /// How many keypoints pass threshold and NMS before a top-k cut: one
+    /// more detector pass in parity mode into no output, whose capacity
+    /// error carries the exact count. Only run when the top-k heap is full.
+    fn count(
+        &mut self,
+        outputs: &NetworkOutputs<'_>,
+        placement: &Placement,
+        cfg: &DetectConfig,
+        scratch_len: usize,
+    ) -> Result<usize> {
+        let parity = cfg.with_mode(DetectMode::Parity);
+        match detect::detect(
+            &outputs.logits,
+            placement.valid,
+            &parity,
+            &mut self.scratch[..scratch_len],
+            &mut [],
+        ) {
+            Ok(n) => Ok(n),
+            Err(CoreError::Capacity(c)) => Ok(c.needed),
+            Err(e) => Err(e.into()),
+        }
+    }
+
     /// Detects keypoints in `outputs`, samples descriptors and normals,
     /// quantizes the descriptors, and maps the keypoints to original pixels.
     pub(crate) fn run(
@@ -89,6 +113,10 @@ impl PostProcessor {
             &mut self.scratch[..scratch_len],
             &mut feats.keypoints[..capacity],
         )?;
+        feats.detected = match cfg.mode {
+            DetectMode::TopK(k) if n == k => self.count(outputs, placement, &cfg, scratch_len)?,
+            _ => n,
+        };
         let t1 = Instant::now();
         let kps = &feats.keypoints[..n];
         sample_descriptors(
@@ -112,6 +140,9 @@ impl PostProcessor {
             (kp.x, kp.y) = placement.to_original(kp.x, kp.y);
         }
         feats.len = n;
+        if n == 0 {
+            feats.empty = Some(EmptyReason::NoneAboveThreshold);
+        }
         Ok(PostTimings {
             decode: t1 - t0,
             sampling: t1.elapsed(),

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{ms, output, CliError, CommonArgs};
+use super::{keypoint_count, ms, output, CliError, CommonArgs};
 
 /// Arguments of `liftfeat extract`.
 #[derive(Args, Debug)]
@@ -31,9 +31,9 @@ pub fn run(args: &ExtractArgs) -> Result<(), CliError> {
     let mut f = liftfeat::Features::new();
     let t = ex.extract_into(&img.view(), &mut f)?;
     println!(
-        "{}: {} keypoints | preprocess {:.1} ms, network {:.1} ms, decode {:.1} ms, sampling {:.1} ms",
+        "{}: {} | preprocess {:.1} ms, network {:.1} ms, decode {:.1} ms, sampling {:.1} ms",
         args.image.display(),
-        f.len(),
+        keypoint_count(&f),
         ms(t.preprocess),
         ms(t.network),
         ms(t.decode),

@@ -7,7 +7,7 @@ use std::time::Instant;
 use clap::Args;
 use liftfeat::{Features, StageTimings};
 
-use super::{matcher, ms, output, picture, CliError, CommonArgs};
+use super::{keypoint_count, matcher, ms, output, picture, CliError, CommonArgs};
 
 /// Arguments of `liftfeat match`.
 #[derive(Args, Debug)]
@@ -57,12 +57,12 @@ pub fn run(args: &MatchArgs) -> Result<(), CliError> {
 
     let sum = |f: fn(&StageTimings) -> std::time::Duration| ms(f(&ta) + f(&tb));
     println!(
-        "{}: {} keypoints, {}: {} keypoints, {} matches{} | load {:.1} ms, preprocess {:.1} ms, \
+        "{}: {}, {}: {}, {} matches{} | load {:.1} ms, preprocess {:.1} ms, \
          network {:.1} ms, decode {:.1} ms, sampling {:.1} ms, matching {:.1} ms",
         args.a.display(),
-        fa.len(),
+        keypoint_count(&fa),
         args.b.display(),
-        fb.len(),
+        keypoint_count(&fb),
         matches.len(),
         if args.int8 { " (int8)" } else { "" },
         ms(load),

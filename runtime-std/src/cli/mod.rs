@@ -14,8 +14,8 @@ use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand};
 use liftfeat::{
-    Error, ExtractConfig, Extractor, Image, MatchOptions, Matcher, Model, ModelConfig, Precision,
-    DEFAULT_MAX_PIXELS,
+    Error, ExtractConfig, Extractor, Features, Image, MatchOptions, Matcher, Model, ModelConfig,
+    Precision, DEFAULT_MAX_PIXELS,
 };
 
 /// Keypoints kept per image unless `--top-k` says otherwise (the paper's evaluations).
@@ -94,13 +94,7 @@ impl CommonArgs {
     /// The ONNX bytes: `--model` or the embedded default.
     fn model_bytes(&self) -> Result<Cow<'static, [u8]>, CliError> {
         match &self.model {
-            Some(path) => std::fs::read(path).map(Cow::Owned).map_err(|source| {
-                Error::ModelRead {
-                    path: path.clone(),
-                    source,
-                }
-                .into()
-            }),
+            Some(path) => Ok(Cow::Owned(liftfeat::model::integrity::read_verified(path)?)),
             None => embedded_model(),
         }
     }
@@ -140,6 +134,7 @@ fn matcher(int8: bool) -> Result<Matcher, CliError> {
 
 #[cfg(feature = "embedded-model")]
 fn embedded_model() -> Result<Cow<'static, [u8]>, CliError> {
+    liftfeat::verify_embedded_model()?;
     Ok(Cow::Borrowed(liftfeat::EMBEDDED_MODEL))
 }
 
@@ -149,6 +144,18 @@ fn embedded_model() -> Result<Cow<'static, [u8]>, CliError> {
         "this build has no embedded model (feature `embedded-model` is off): pass --model PATH"
             .into(),
     ))
+}
+
+/// "42 keypoints", "kept 4096 of 5210 keypoints (top-k)", or
+/// "0 keypoints (uniform image)".
+fn keypoint_count(f: &Features) -> String {
+    if f.truncated() {
+        format!("kept {} of {} keypoints (top-k)", f.len(), f.detected())
+    } else if let Some(reason) = f.empty_reason() {
+        format!("0 keypoints ({reason})")
+    } else {
+        format!("{} keypoints", f.len())
+    }
 }
 
 /// `d` in milliseconds.

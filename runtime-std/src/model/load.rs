@@ -14,11 +14,13 @@ use tract_onnx::tract_hir::infer::Factoid;
 use tract_onnx::tract_hir::internal::DimLike;
 
 use super::outputs::{OutputIndex, OUTPUT_NAMES};
-use super::{LoadTimings, ModelConfig, INPUT_NAME};
+use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME};
 use crate::error::{Error, Result};
 
 /// Rank of every input and output tensor (`N x C x H x W`).
 const RANK: usize = 4;
+/// Axis of the channels in `N x C x H x W`.
+const CHANNEL_AXIS: usize = 1;
 
 /// The result of [`load`].
 pub(super) struct Loaded {
@@ -170,7 +172,11 @@ fn check_outputs(model: &TypedModel, input: GridSize) -> Result<OutputIndex> {
     }
     for ((want_name, want_shape), pos) in OUTPUT_NAMES.iter().zip(shapes).zip(index) {
         let fact = model.outlet_fact(outlets[pos]).map_err(invalid)?;
-        if !fact.datum_type.is_float() || fact.shape.as_concrete() != Some(&want_shape[..]) {
+        let shape = fact.shape.as_concrete();
+        if *want_name == DESCRIPTORS_NAME {
+            check_descriptor_dim(shape)?;
+        }
+        if !fact.datum_type.is_float() || shape != Some(&want_shape[..]) {
             return Err(shape_err(
                 format!("output `{want_name}`"),
                 format!("float {want_shape:?}"),
@@ -179,4 +185,19 @@ fn check_outputs(model: &TypedModel, input: GridSize) -> Result<OutputIndex> {
         }
     }
     Ok(OutputIndex(index))
+}
+
+/// Refuses a model trained for another descriptor length: its `descriptors`
+/// output has a channel count other than [`DESCRIPTOR_DIM`].
+fn check_descriptor_dim(shape: Option<&[usize]>) -> Result<()> {
+    match shape {
+        Some(dims) if dims.len() == RANK && dims[CHANNEL_AXIS] != DESCRIPTOR_DIM => Err(shape_err(
+            "descriptor size (channels of output `descriptors`)",
+            format!(
+                "{DESCRIPTOR_DIM} (this library matches {DESCRIPTOR_DIM}-dimensional descriptors)"
+            ),
+            format!("{} (shape {dims:?})", dims[CHANNEL_AXIS]),
+        )),
+        _ => Ok(()),
+    }
 }

@@ -8,6 +8,7 @@
 //! matrix products can also use a thread pool of their own
 //! ([`ModelConfig::threads`]).
 
+pub mod integrity;
 mod load;
 mod outputs;
 
@@ -119,17 +120,17 @@ pub struct Model {
 }
 
 impl Model {
-    /// Loads an ONNX file.
+    /// Loads an ONNX file, verifying its SHA-256 against a sidecar
+    /// `<file>.sha256` or a `SHA256SUMS` in the same directory when one names
+    /// it ([`integrity::read_verified`]).
     ///
     /// # Errors
-    /// [`Error::ModelRead`] if the file cannot be read, otherwise as
-    /// [`Model::from_bytes`].
+    /// [`Error::ModelRead`] if the file cannot be read,
+    /// [`Error::ModelChecksum`] if it does not match its recorded digest,
+    /// [`Error::ModelChecksumFile`] for a malformed checksum file, otherwise
+    /// as [`Model::from_bytes`].
     pub fn from_path(path: impl AsRef<Path>, config: ModelConfig) -> Result<Self> {
-        let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| Error::ModelRead {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = integrity::read_verified(path)?;
         Self::from_bytes(&bytes, config)
     }
 
@@ -157,12 +158,16 @@ impl Model {
         })
     }
 
-    /// Loads the trained default model compiled into this library.
+    /// Loads the trained default model compiled into this library, after
+    /// checking it against the digest recorded in `models/SHA256SUMS` at
+    /// build time (hashed once per process).
     ///
     /// # Errors
-    /// As [`Model::from_bytes`].
+    /// [`Error::ModelChecksum`] if the compiled-in bytes do not match the
+    /// recorded digest, otherwise as [`Model::from_bytes`].
     #[cfg(feature = "embedded-model")]
     pub fn embedded(config: ModelConfig) -> Result<Self> {
+        crate::embedded::verify_embedded_model()?;
         Self::from_bytes(crate::embedded::EMBEDDED_MODEL, config)
     }
 
