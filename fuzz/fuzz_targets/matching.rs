@@ -69,6 +69,9 @@ fn brute_i8(a: &[i8], b: &[i8], dim: usize) -> Vec<(u32, u32)> {
             .sum()
     };
     let (n, m) = (a.len() / dim, b.len() / dim);
+    if n == 0 || m == 0 {
+        return Vec::new();
+    }
     let argmax = |len: usize, f: &dyn Fn(usize) -> i32| {
         (0..len).fold(0, |best, k| if f(k) > f(best) { k } else { best })
     };

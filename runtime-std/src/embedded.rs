@@ -28,3 +28,23 @@ pub fn verify_embedded_model() -> Result<()> {
     let found = FOUND.get_or_init(|| integrity::sha256_hex(EMBEDDED_MODEL));
     integrity::check_digest(found, EMBEDDED_MODEL_SHA256, "embedded model", LISTED_IN)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_model_matches_its_recorded_digest() {
+        assert_eq!(EMBEDDED_MODEL_SHA256.len(), 64);
+        assert!(verify_embedded_model().is_ok());
+        assert_eq!(integrity::sha256_hex(EMBEDDED_MODEL), EMBEDDED_MODEL_SHA256);
+    }
+
+    #[test]
+    fn other_bytes_fail_the_embedded_digest() {
+        let found = integrity::sha256_hex(b"not the model");
+        let err = integrity::check_digest(&found, EMBEDDED_MODEL_SHA256, "embedded model", LISTED_IN)
+            .unwrap_err();
+        assert!(err.to_string().contains(EMBEDDED_MODEL_SHA256), "{err}");
+    }
+}

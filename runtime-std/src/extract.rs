@@ -27,7 +27,7 @@ fn is_uniform(input: &[f32], valid: GridSize, stride: usize) -> bool {
         return true;
     };
     input
-        .chunks(stride)
+        .chunks(stride.max(1))
         .take(valid.height)
         .all(|row| row.iter().take(valid.width).all(|&v| v == first))
 }
