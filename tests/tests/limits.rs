@@ -41,6 +41,10 @@ fn png_header(width: u32, height: u32) -> Vec<u8> {
     png.extend(13u32.to_be_bytes());
     png.extend(&chunk);
     png.extend(crc32(&chunk).to_be_bytes());
+    // An empty IDAT chunk: the decoder reads the header up to the first one.
+    png.extend(0u32.to_be_bytes());
+    png.extend(b"IDAT");
+    png.extend(crc32(b"IDAT").to_be_bytes());
     png
 }
 
