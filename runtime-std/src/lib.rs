@@ -27,6 +27,7 @@
 //! | `postprocess` | calls into `liftfeat-core`: detection, sampling, quantization |
 //! | [`extract`], [`features`] | the pipeline and its output |
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |
+//! | [`board`] | per-board runtime defaults (`boards/*.toml`): threads, core pinning, input size, top-k, tract settings |
 //!
 //! # Threads
 //! [`Model`] and [`Extractor`] are `Send`; each runs one frame at a time.
@@ -39,6 +40,7 @@
 //! - `cli` (default): the `liftfeat` command-line tool.
 #![deny(missing_docs)]
 
+pub mod board;
 #[cfg(feature = "embedded-model")]
 mod embedded;
 pub mod error;
@@ -52,6 +54,7 @@ mod postprocess;
 pub mod preprocess;
 pub mod to_view;
 
+pub use board::{BoardError, BoardProfile, ModelPrecision};
 #[cfg(feature = "embedded-model")]
 pub use embedded::EMBEDDED_MODEL;
 pub use error::{Error, Result};

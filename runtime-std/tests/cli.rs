@@ -17,11 +17,22 @@ fn image(side: &str) -> PathBuf {
     data().join(format!("images/oakd_bedroom_chair_{side}_160x120.png"))
 }
 
+/// Runs the `liftfeat` binary, through `LIFTFEAT_CLI_RUNNER` when set: a
+/// command prefix such as `qemu-aarch64-static -L /usr/aarch64-linux-gnu`
+/// for a cross-built binary (CI's aarch64 step; no binfmt_misc there).
 fn liftfeat(args: &[&std::ffi::OsStr]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_liftfeat"))
-        .args(args)
-        .output()
-        .unwrap()
+    let bin = env!("CARGO_BIN_EXE_liftfeat");
+    let runner = std::env::var("LIFTFEAT_CLI_RUNNER").unwrap_or_default();
+    let mut words = runner.split_whitespace();
+    let mut cmd = match words.next() {
+        Some(program) => {
+            let mut c = Command::new(program);
+            c.args(words).arg(bin);
+            c
+        }
+        None => Command::new(bin),
+    };
+    cmd.args(args).output().unwrap()
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -139,4 +150,98 @@ fn bench_reports_median_stage_timings() {
     for stage in ["preprocess", "network", "decode", "sampling", "matching"] {
         assert!(stdout.contains(stage), "{stage} missing: {stdout}");
     }
+}
+
+/// Runs `liftfeat ARGS` and returns (success, stdout, stderr).
+fn run(args: &[&str]) -> (bool, String, String) {
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_ref()).collect();
+    let out = liftfeat(&args);
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn board_sets_threads_and_top_k_and_flags_override_it() {
+    let model = model();
+    let model = model.to_str().unwrap();
+    let bench = |extra: &[&str]| {
+        let mut args = vec![
+            "bench", "--size", "160x120", "--iters", "1", "--model", model,
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    // The Pi 4 profile: 4 threads, top-k 1024 (the fixture has fewer keypoints).
+    let (ok, stdout, stderr) = bench(&["--board", "raspberry-pi-4"]);
+    assert!(ok, "{stdout}{stderr}");
+    assert!(stdout.contains("4 thread(s)"), "{stdout}");
+    assert!(
+        stderr.contains("board raspberry-pi-4") && stderr.contains("top-k 1024"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("TRACT_CPU_AARCH64_KIND=a72"), "{stderr}");
+    // Explicit flags win over the profile.
+    let (ok, stdout, stderr) = bench(&[
+        "--board",
+        "raspberry-pi-4",
+        "--threads",
+        "2",
+        "--top-k",
+        "50",
+    ]);
+    assert!(ok, "{stdout}{stderr}");
+    assert!(
+        stdout.contains("2 thread(s)") && stdout.contains(": 50 + 50 keypoints"),
+        "{stdout}"
+    );
+    assert!(stderr.contains("top-k 50"), "{stderr}");
+}
+
+#[test]
+fn board_match_keeps_the_board_top_k() {
+    let model = model();
+    let (a, b) = (image("left"), image("right"));
+    let args = [
+        "match",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--board",
+        "jetson-orin-nano",
+        "--threads",
+        "1",
+        "--top-k",
+        "100",
+    ];
+    let (ok, stdout, stderr) = run(&args);
+    assert!(ok, "{stdout}{stderr}");
+    assert!(
+        stdout.contains("100 keypoints") && stdout.contains("matches"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn unknown_board_or_unavailable_cores_fail_with_the_reason() {
+    let (ok, _, stderr) = run(&["bench", "--board", "raspberry-pi-3"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("unknown board `raspberry-pi-3`"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("rock-5b") && stderr.contains("jetson-xavier-nx"),
+        "{stderr}"
+    );
+    // No machine running these tests has a core 1000 free for us.
+    let (ok, _, stderr) = run(&["bench", "--board", "rock-5b", "--cores", "1000"]);
+    assert!(!ok);
+    assert!(stderr.contains("core 1000 is not available"), "{stderr}");
+    let (ok, _, stderr) = run(&["bench", "--cores", "0"]);
+    assert!(!ok, "--cores needs --board");
+    assert!(stderr.contains("--board"), "{stderr}");
 }

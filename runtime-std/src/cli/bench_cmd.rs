@@ -134,7 +134,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
          optimise {:.0} ms | median per image: preprocess {pre:.2} ms, network {net:.2} ms, \
          decode {dec:.2} ms, sampling {samp:.2} ms | median per pair: matching {mat:.2} ms",
         args.iters,
-        c.threads,
+        c.threads(),
         if args.int8 { ", int8 matching" } else { "" },
         fa.len(),
         fb.len(),

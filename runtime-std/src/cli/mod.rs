@@ -1,6 +1,7 @@
 //! Argument parsing and the shared pieces of the subcommands.
 
 mod bench_cmd;
+mod board_args;
 mod extract_cmd;
 mod framebuffer;
 mod match_cmd;
@@ -14,8 +15,8 @@ use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand};
 use liftfeat::{
-    Error, ExtractConfig, Extractor, Image, MatchOptions, Matcher, Model, ModelConfig, Precision,
-    DEFAULT_MAX_PIXELS,
+    BoardError, BoardProfile, Error, ExtractConfig, Extractor, Image, MatchOptions, Matcher, Model,
+    ModelConfig, Precision, ResizeMode, DEFAULT_MAX_PIXELS,
 };
 
 /// Keypoints kept per image unless `--top-k` says otherwise (the paper's evaluations).
@@ -48,18 +49,29 @@ pub struct CommonArgs {
     #[arg(long, value_name = "PATH")]
     model: Option<PathBuf>,
     /// Keypoints kept per image, best first; 0 keeps every keypoint above the
-    /// threshold in row-major order (the reference "parity" mode).
-    #[arg(long, default_value_t = DEFAULT_TOP_K)]
-    top_k: usize,
+    /// threshold in row-major order (the reference "parity" mode)
+    /// [default: 4096, or the board's].
+    #[arg(long)]
+    top_k: Option<usize>,
     /// Detection threshold on the keypoint score.
     #[arg(long, default_value_t = liftfeat::DEFAULT_THRESHOLD)]
     threshold: f32,
-    /// Threads for the network's matrix products.
-    #[arg(long, default_value_t = 1)]
-    threads: usize,
+    /// Threads for the network's matrix products [default: 1, or the board's].
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Board profile (boards/NAME.toml): its threads, core pinning, largest
+    /// network input and top-k; explicit flags win.
+    #[arg(long, value_name = "NAME")]
+    board: Option<String>,
+    /// Cores to pin the board's threads to, e.g. 4-7 or 0,2; `none`: no pinning.
+    #[arg(long, value_name = "LIST", requires = "board", value_parser = board_args::parse_cores)]
+    cores: Option<Vec<usize>>,
     /// Largest accepted image, in pixels.
     #[arg(long, default_value_t = DEFAULT_MAX_PIXELS)]
     max_pixels: usize,
+    /// The board profile in force, set by `apply_board`.
+    #[arg(skip)]
+    profile: Option<BoardProfile>,
 }
 
 /// Errors of the command-line tool.
@@ -79,14 +91,30 @@ pub enum CliError {
     /// The arguments do not make sense together.
     #[error("{0}")]
     Usage(String),
+    /// `--board`: unknown name, or its settings could not be installed.
+    #[error(transparent)]
+    Board(#[from] BoardError),
 }
 
 /// Parses the arguments and runs the subcommand.
 pub fn run() -> Result<(), CliError> {
-    match Cli::parse().command {
+    let mut command = Cli::parse().command;
+    command.common_mut().apply_board()?;
+    match command {
         Command::Match(a) => match_cmd::run(&a),
         Command::Extract(a) => extract_cmd::run(&a),
         Command::Bench(a) => bench_cmd::run(&a),
+    }
+}
+
+impl Command {
+    /// The options every subcommand shares.
+    fn common_mut(&mut self) -> &mut CommonArgs {
+        match self {
+            Command::Match(a) => &mut a.common,
+            Command::Extract(a) => &mut a.common,
+            Command::Bench(a) => &mut a.common,
+        }
     }
 }
 
@@ -107,19 +135,34 @@ impl CommonArgs {
 
     /// The extractor settings.
     fn extract_config(&self) -> ExtractConfig {
-        let top_k = (self.top_k > 0).then_some(self.top_k);
         ExtractConfig::new()
             .with_threshold(self.threshold)
-            .with_top_k(top_k)
+            .with_top_k(self.top_k())
             .with_max_pixels(self.max_pixels)
     }
 
-    /// An extractor for images of `width x height` (the model input is
-    /// their size padded to multiples of 32, as the reference pads).
+    /// Model input and resize mode for `width x height` images: their size
+    /// padded to multiples of 32, as the reference pads; with `--board`,
+    /// scaled down first if larger than the board's input.
+    fn input_for(&self, width: usize, height: usize) -> (ModelConfig, ResizeMode) {
+        match &self.profile {
+            // The board's threads are tract's default pool (installed).
+            Some(p) => p.input_for(width, height),
+            None => (
+                ModelConfig::for_image(width, height).with_threads(self.threads()),
+                ResizeMode::Pad,
+            ),
+        }
+    }
+
+    /// An extractor for images of `width x height` (see [`Self::input_for`]).
     fn extractor(&self, bytes: &[u8], width: usize, height: usize) -> Result<Extractor, CliError> {
-        let config = ModelConfig::for_image(width, height).with_threads(self.threads);
+        let (config, resize) = self.input_for(width, height);
         let model = Model::from_bytes(bytes, config)?;
-        Ok(Extractor::new(model, self.extract_config())?)
+        Ok(Extractor::new(
+            model,
+            self.extract_config().with_resize(resize),
+        )?)
     }
 
     /// Reads an image with this command's pixel limit.

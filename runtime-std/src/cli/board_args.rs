@@ -1,0 +1,103 @@
+//! `--board NAME` and `--cores LIST`: a board profile's defaults, applied
+//! before any model is loaded; explicit flags win.
+
+use liftfeat::{BoardProfile, ModelPrecision};
+
+use super::{CliError, CommonArgs, DEFAULT_TOP_K};
+
+/// Keyword of `--cores` that turns the board's pinning off.
+const NO_CORES: &str = "none";
+
+/// Parses `--cores`: `none`, or cores and ranges such as `4-7` or `0,2,4-5`.
+pub(super) fn parse_cores(s: &str) -> Result<Vec<usize>, String> {
+    if s == NO_CORES {
+        return Ok(Vec::new());
+    }
+    let core = |v: &str| {
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("bad core `{v}` in `{s}` (expected e.g. 4-7, 0,2,4 or none)"))
+    };
+    let mut cores = Vec::new();
+    for part in s.split(',') {
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (core(a)?, core(b)?);
+                if a > b {
+                    return Err(format!("empty core range `{part}` in `{s}`"));
+                }
+                cores.extend(a..=b);
+            }
+            None => cores.push(core(part)?),
+        }
+    }
+    Ok(cores)
+}
+
+impl CommonArgs {
+    /// Reads `--board`, applies the explicit flags over it, prints the
+    /// settings in force on stderr and installs them (tract settings, pinned
+    /// pool, calling thread). Without `--board`, does nothing.
+    pub(super) fn apply_board(&mut self) -> Result<(), CliError> {
+        let Some(name) = &self.board else {
+            return Ok(());
+        };
+        let mut profile = BoardProfile::by_name(name)?;
+        if let Some(threads) = self.threads {
+            profile.threads = threads.max(1);
+        }
+        if let Some(cores) = &self.cores {
+            profile.cores.clone_from(cores);
+        }
+        if let Some(top_k) = self.top_k.filter(|&k| k > 0) {
+            profile.top_k = top_k;
+        }
+        if profile.model == ModelPrecision::Int8 && self.model.is_none() {
+            return Err(CliError::Usage(format!(
+                "board {} runs an int8 model, which is not embedded: pass --model PATH",
+                profile.name
+            )));
+        }
+        eprintln!("{}", profile.summary());
+        profile.install()?;
+        self.profile = Some(profile);
+        Ok(())
+    }
+
+    /// Keypoints kept per image: `--top-k`, the board's, or the default
+    /// (`None`: every keypoint, the parity mode of `--top-k 0`).
+    pub(super) fn top_k(&self) -> Option<usize> {
+        match (self.top_k, &self.profile) {
+            (Some(0), _) => None,
+            (Some(k), _) => Some(k),
+            (None, Some(p)) => Some(p.top_k),
+            (None, None) => Some(DEFAULT_TOP_K),
+        }
+    }
+
+    /// Threads of the network: `--threads`, the board's, or 1.
+    pub(super) fn threads(&self) -> usize {
+        match (self.threads, &self.profile) {
+            (Some(t), _) => t.max(1),
+            (None, Some(p)) => p.threads,
+            (None, None) => 1,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cores_parse_as_lists_and_ranges() {
+        assert_eq!(parse_cores("4-7"), Ok(vec![4, 5, 6, 7]));
+        assert_eq!(parse_cores("0,2,4-5"), Ok(vec![0, 2, 4, 5]));
+        assert_eq!(parse_cores("3"), Ok(vec![3]));
+        assert_eq!(parse_cores("none"), Ok(vec![]));
+        assert!(parse_cores("7-4").is_err());
+        assert!(parse_cores("a").is_err());
+        assert!(parse_cores("").is_err());
+        assert!(parse_cores("1,,2").is_err());
+    }
+}
