@@ -101,6 +101,23 @@ pub struct Fixture {
     pub manifest: Manifest,
 }
 
+/// Environment variable that turns the network-heavy test cases off: `0`
+/// skips them, unset or anything else runs them. CI's `aarch64-runtime` step
+/// sets `0`, because under qemu-user tract's ARM kernels run hundreds of
+/// times slower than natively; `LIFTFEAT_SLOW_TESTS=1 bash .ci/run` runs
+/// them there too.
+pub const SLOW_TESTS_ENV: &str = "LIFTFEAT_SLOW_TESTS";
+
+/// Whether network-heavy cases run (see [`SLOW_TESTS_ENV`]); when not, says
+/// so on stderr, naming the test, so a skipped case is visible in the log.
+pub fn slow_tests(test: &str) -> bool {
+    let run = std::env::var(SLOW_TESTS_ENV).map_or(true, |v| v != "0");
+    if !run {
+        eprintln!("{test}: skipped ({SLOW_TESTS_ENV}=0)");
+    }
+    run
+}
+
 /// `tests/data` of this repository.
 pub fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("data")

@@ -5,8 +5,8 @@ use rayon::ThreadPool;
 
 use super::error::{format_cores, BoardError};
 
-/// Name prefix of the pinned pool's threads (`liftfeat-board-0`, ...).
-const THREAD_NAME: &str = "liftfeat-board";
+/// Name prefix of the pinned pool's threads (`liftfeat-pin-0`, ...; Linux keeps 15 bytes).
+const THREAD_NAME: &str = "liftfeat-pin";
 
 /// The cores this process may run on, in increasing order.
 ///
