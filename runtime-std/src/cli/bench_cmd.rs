@@ -32,7 +32,7 @@ pub struct BenchArgs {
     #[arg(long)]
     int8: bool,
     #[command(flatten)]
-    common: CommonArgs,
+    pub(super) common: CommonArgs,
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), String> {

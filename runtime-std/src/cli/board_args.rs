@@ -8,10 +8,14 @@ use super::{CliError, CommonArgs, DEFAULT_TOP_K};
 /// Keyword of `--cores` that turns the board's pinning off.
 const NO_CORES: &str = "none";
 
+/// The value of `--cores`: the cores to pin to (empty: no pinning).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(super) struct CoreList(pub Vec<usize>);
+
 /// Parses `--cores`: `none`, or cores and ranges such as `4-7` or `0,2,4-5`.
-pub(super) fn parse_cores(s: &str) -> Result<Vec<usize>, String> {
+pub(super) fn parse_cores(s: &str) -> Result<CoreList, String> {
     if s == NO_CORES {
-        return Ok(Vec::new());
+        return Ok(CoreList(Vec::new()));
     }
     let core = |v: &str| {
         v.trim()
@@ -31,7 +35,7 @@ pub(super) fn parse_cores(s: &str) -> Result<Vec<usize>, String> {
             None => cores.push(core(part)?),
         }
     }
-    Ok(cores)
+    Ok(CoreList(cores))
 }
 
 impl CommonArgs {
@@ -46,7 +50,7 @@ impl CommonArgs {
         if let Some(threads) = self.threads {
             profile.threads = threads.max(1);
         }
-        if let Some(cores) = &self.cores {
+        if let Some(CoreList(cores)) = &self.cores {
             profile.cores.clone_from(cores);
         }
         if let Some(top_k) = self.top_k.filter(|&k| k > 0) {
@@ -91,10 +95,11 @@ mod tests {
 
     #[test]
     fn cores_parse_as_lists_and_ranges() {
-        assert_eq!(parse_cores("4-7"), Ok(vec![4, 5, 6, 7]));
-        assert_eq!(parse_cores("0,2,4-5"), Ok(vec![0, 2, 4, 5]));
-        assert_eq!(parse_cores("3"), Ok(vec![3]));
-        assert_eq!(parse_cores("none"), Ok(vec![]));
+        let ok = |v: Vec<usize>| Ok(CoreList(v));
+        assert_eq!(parse_cores("4-7"), ok(vec![4, 5, 6, 7]));
+        assert_eq!(parse_cores("0,2,4-5"), ok(vec![0, 2, 4, 5]));
+        assert_eq!(parse_cores("3"), ok(vec![3]));
+        assert_eq!(parse_cores("none"), ok(vec![]));
         assert!(parse_cores("7-4").is_err());
         assert!(parse_cores("a").is_err());
         assert!(parse_cores("").is_err());

@@ -19,7 +19,7 @@ pub struct ExtractArgs {
     #[arg(long, value_name = "NPZ")]
     npz: Option<PathBuf>,
     #[command(flatten)]
-    common: CommonArgs,
+    pub(super) common: CommonArgs,
 }
 
 /// Runs `liftfeat extract`.

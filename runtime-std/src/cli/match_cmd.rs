@@ -26,7 +26,7 @@ pub struct MatchArgs {
     #[arg(long)]
     int8: bool,
     #[command(flatten)]
-    common: CommonArgs,
+    pub(super) common: CommonArgs,
 }
 
 /// Runs `liftfeat match`.

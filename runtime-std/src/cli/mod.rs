@@ -65,7 +65,7 @@ pub struct CommonArgs {
     board: Option<String>,
     /// Cores to pin the board's threads to, e.g. 4-7 or 0,2; `none`: no pinning.
     #[arg(long, value_name = "LIST", requires = "board", value_parser = board_args::parse_cores)]
-    cores: Option<Vec<usize>>,
+    cores: Option<board_args::CoreList>,
     /// Largest accepted image, in pixels.
     #[arg(long, default_value_t = DEFAULT_MAX_PIXELS)]
     max_pixels: usize,
