@@ -201,7 +201,7 @@ fn board_sets_threads_and_top_k_and_flags_override_it() {
 }
 
 #[test]
-fn board_match_keeps_the_board_top_k() {
+fn match_with_a_board_runs_and_honours_the_top_k_flag() {
     let model = model();
     let (a, b) = (image("left"), image("right"));
     let args = [
