@@ -33,7 +33,9 @@ fn status_mib(field: &str) -> Result<f64, Box<dyn Error>> {
 }
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let arg = std::env::args().nth(1).ok_or("usage: peak_memory WIDTHxHEIGHT")?;
+    let arg = std::env::args()
+        .nth(1)
+        .ok_or("usage: peak_memory WIDTHxHEIGHT")?;
     let (w, h) = arg.split_once('x').ok_or("size must be WIDTHxHEIGHT")?;
     let (width, height): (usize, usize) = (w.parse()?, h.parse()?);
     let mut state = 1u64;

@@ -43,8 +43,9 @@ mod tests {
     #[test]
     fn other_bytes_fail_the_embedded_digest() {
         let found = integrity::sha256_hex(b"not the model");
-        let err = integrity::check_digest(&found, EMBEDDED_MODEL_SHA256, "embedded model", LISTED_IN)
-            .unwrap_err();
+        let err =
+            integrity::check_digest(&found, EMBEDDED_MODEL_SHA256, "embedded model", LISTED_IN)
+                .unwrap_err();
         assert!(err.to_string().contains(EMBEDDED_MODEL_SHA256), "{err}");
     }
 }

@@ -30,6 +30,7 @@
 //! | [`geometry`] | robust homography, essential matrix + relative pose, fundamental matrix |
 //! | [`eval`] | benchmark layouts (HPatches, pose pairs, KITTI poses) and their metrics |
 //! | [`vo`] | frame-to-frame visual odometry (essential matrix, chained poses) |
+//! | [`board`] | per-board runtime defaults (`boards/*.toml`): threads, core pinning, input size, top-k, tract settings |
 //!
 //! # Threads
 //! [`Model`] and [`Extractor`] are `Send` but not shared: each runs one frame
@@ -61,6 +62,7 @@
 //! - `cli` (default): the `liftfeat` command-line tool.
 #![deny(missing_docs)]
 
+pub mod board;
 #[cfg(feature = "embedded-model")]
 mod embedded;
 pub mod error;
@@ -77,6 +79,7 @@ pub mod preprocess;
 pub mod to_view;
 pub mod vo;
 
+pub use board::{BoardError, BoardProfile, ModelPrecision};
 #[cfg(feature = "embedded-model")]
 pub use embedded::{verify_embedded_model, EMBEDDED_MODEL, EMBEDDED_MODEL_SHA256};
 pub use error::{Error, Result};

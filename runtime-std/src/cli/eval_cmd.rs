@@ -82,6 +82,14 @@ struct PairsArgs {
     common: CommonArgs,
 }
 
+/// The options shared with the other subcommands.
+pub(super) fn common_mut(args: &mut EvalArgs) -> &mut CommonArgs {
+    match &mut args.set {
+        EvalSet::Hpatches(a) => &mut a.common,
+        EvalSet::Pairs(a) => &mut a.common,
+    }
+}
+
 /// Runs `liftfeat eval`.
 pub fn run(args: &EvalArgs) -> Result<(), CliError> {
     match &args.set {
@@ -200,7 +208,7 @@ fn hpatches(args: &HpatchesArgs) -> Result<(), CliError> {
     if let Some(path) = &args.report.json {
         let report = HpatchesJson {
             dir: args.dir.clone(),
-            top_k: c.top_k,
+            top_k: c.top_k().unwrap_or(0),
             int8: args.report.int8,
             failed,
             illumination: split_json(&acc, Some(SequenceKind::Illumination)),
@@ -404,7 +412,7 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
     if let Some(path) = &args.report.json {
         let report = PairsJson {
             file: args.file.clone(),
-            top_k: c.top_k,
+            top_k: c.top_k().unwrap_or(0),
             int8: args.report.int8,
             max_side: args.max_side,
             failed,

@@ -45,7 +45,7 @@ pub struct VoArgs {
     #[arg(long)]
     int8: bool,
     #[command(flatten)]
-    common: CommonArgs,
+    pub(super) common: CommonArgs,
 }
 
 /// Four finite numbers with positive focal lengths.
