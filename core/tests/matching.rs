@@ -114,13 +114,59 @@ proptest! {
     #[test]
     fn i8_matches_brute_force((dim, a, b) in dim_strategy().prop_flat_map(|d| (Just(d), rows(d, 40), rows(d, 40))),
                               cfg in cfg_strategy()) {
-        let unit = QUANT_SCALE * QUANT_SCALE;
-        let s: Vec<Vec<f32>> = a.chunks_exact(dim)
-            .map(|x| b.chunks_exact(dim).map(|y| {
-                x.iter().zip(y).map(|(&p, &q)| i32::from(p) * i32::from(q)).sum::<i32>() as f32 / unit
-            }).collect())
-            .collect();
-        prop_assert_eq!(run_i8(&a, &b, dim, &cfg), naive(&s, &cfg));
+        prop_assert_eq!(run_i8(&a, &b, dim, &cfg), naive(&i8_sim(&a, &b, dim), &cfg));
+    }
+
+    /// Every int8 value (the VNNI kernel biases rows by 128: -128 and 127
+    /// are its edge cases) and every tiled dimension.
+    #[test]
+    fn i8_full_range_matches_brute_force(
+        (dim, a, b) in (1usize..=128).prop_flat_map(|d| (
+            Just(d),
+            (0..=40usize).prop_flat_map(move |r| proptest::collection::vec(any::<i8>(), r * d)),
+            (0..=70usize).prop_flat_map(move |r| proptest::collection::vec(any::<i8>(), r * d)),
+        )),
+        cfg in cfg_strategy()) {
+        prop_assert_eq!(run_i8(&a, &b, dim, &cfg), naive(&i8_sim(&a, &b, dim), &cfg));
+    }
+}
+
+/// Exact int8 similarities `dot / 127^2`.
+fn i8_sim(a: &[i8], b: &[i8], dim: usize) -> Vec<Vec<f32>> {
+    let unit = QUANT_SCALE * QUANT_SCALE;
+    a.chunks_exact(dim)
+        .map(|x| {
+            b.chunks_exact(dim)
+                .map(|y| {
+                    x.iter()
+                        .zip(y)
+                        .map(|(&p, &q)| i32::from(p) * i32::from(q))
+                        .sum::<i32>() as f32
+                        / unit
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Several column blocks and partial tiles, extreme values: 300 x 250 at
+/// dims 64 and 127.
+#[test]
+fn i8_many_blocks_match_brute_force() {
+    let mut state = 0x1357_9bdfu32;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        (state >> 24) as u8 as i8
+    };
+    for dim in [DESCRIPTOR_DIM, 127] {
+        let a: Vec<i8> = (0..300 * dim).map(|_| next()).collect();
+        let b: Vec<i8> = (0..250 * dim).map(|_| next()).collect();
+        let cfg = MatchConfig::default();
+        let got = run_i8(&a, &b, dim, &cfg);
+        assert!(!got.is_empty(), "no matches at dim {dim}");
+        assert_eq!(got, naive(&i8_sim(&a, &b, dim), &cfg), "dim {dim}");
     }
 }
 

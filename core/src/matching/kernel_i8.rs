@@ -130,7 +130,13 @@ impl Kernel for I8 {
         acc
     }
 
+    /// AVX-512 VNNI where the CPU has it (see [`super::vnni_x86`]),
+    /// otherwise this kernel's own tile.
     fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
+        #[cfg(target_arch = "x86_64")]
+        if super::vnni_x86::try_sweep(a, b, dim, ws) {
+            return;
+        }
         tiled::sweep::<Self, ROW_TILE, COL_TILE>(a, b, dim, ws);
     }
 

@@ -19,6 +19,8 @@ mod kernel_i8;
 mod madd_x86;
 mod sweep;
 mod tiled;
+#[cfg(target_arch = "x86_64")]
+mod vnni_x86;
 mod workspace;
 
 pub use config::{MatchConfig, MIN_COSSIM_OFF, RATIO_OFF};

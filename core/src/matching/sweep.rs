@@ -40,6 +40,9 @@ pub(crate) trait Kernel {
     fn dot(a: &[Self::Elem], b: &[Self::Elem]) -> Self::Score;
     /// Components of one column packed into one panel word.
     const K_PER_WORD: usize;
+    /// Panel words per column after the data words (e.g. an accumulator
+    /// start value); [`Self::pack`] is asked for them too.
+    const EXTRA_GROUPS: usize = 0;
     /// Panel word `g` of column `col` (components `g * K_PER_WORD..`, zero past the end).
     fn pack(col: &[Self::Elem], g: usize) -> u32;
     /// Packs a whole row (`groups` words of [`Self::pack`]) into `out`.

@@ -24,9 +24,9 @@ const BLOCK_WORDS: usize = PANEL_GROUPS * MAX_COL_TILE;
 /// One packed row of `a`.
 pub(crate) type RowWords = [u32; PANEL_GROUPS];
 
-/// Word groups per column for `dim` components.
+/// Word groups per column for `dim` components (data and extra words).
 fn groups<K: Kernel>(dim: usize) -> usize {
-    dim.div_ceil(K::K_PER_WORD)
+    dim.div_ceil(K::K_PER_WORD) + K::EXTRA_GROUPS
 }
 
 /// Whether `dim`-long columns fit a panel.
@@ -36,6 +36,9 @@ pub(crate) fn fits<K: Kernel>(dim: usize) -> bool {
 
 /// Offers all of `S = A B^T` to the row and column bests in `ws` (already
 /// reset), with `R x C` register tiles; the caller has checked [`fits`].
+/// Always inlined, so a caller compiled for more instruction sets (a
+/// `#[target_feature]` entry point) gets the whole loop compiled for them.
+#[inline(always)]
 pub(crate) fn sweep<K: Kernel, const R: usize, const C: usize>(
     a: &[K::Elem],
     b: &[K::Elem],
@@ -93,6 +96,7 @@ struct Block<'b> {
 
 /// Repacks up to `c_tile` columns (`cols`, row-major) into `panel`,
 /// zero-filling missing columns.
+#[inline(always)]
 fn pack<K: Kernel>(cols: &[K::Elem], dim: usize, c_tile: usize, panel: &mut [u32]) {
     panel.fill(0);
     for (c, col) in cols.chunks_exact(dim).enumerate() {

@@ -135,7 +135,7 @@ pub fn logits_from_ascii(picture: &[&str]) -> (Vec<f32>, GridSize) {
     let h = picture.len();
     let w = picture[0].len();
     assert!(
-        h % CELL == 0 && w % CELL == 0,
+        h.is_multiple_of(CELL) && w.is_multiple_of(CELL),
         "picture must be a multiple of 8"
     );
     let cells = GridSize::new(h / CELL, w / CELL);

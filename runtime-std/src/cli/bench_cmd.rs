@@ -1,10 +1,16 @@
-//! `liftfeat bench`: median per-stage timings on a synthetic image pair.
+//! `liftfeat bench`: median per-stage timings on a synthetic image pair (or
+//! a given image), as text or JSON, and optionally the 4096 x 4096 MNN
+//! kernels on synthetic descriptors.
 
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use liftfeat::{Features, Image, Matches, PixelFormat};
+use liftfeat_core::matching::{match_f32, match_i8, Match, MatchConfig, MatchWorkspace};
+use liftfeat_core::quant::quantize;
+use serde::Serialize;
 
 use super::{matcher, ms, CliError, CommonArgs};
 
@@ -18,6 +24,14 @@ const MID_GRAY: f32 = 128.0;
 const AMPLITUDE: f32 = 60.0;
 /// Cell sizes of the two value-noise octaves, in pixels.
 const OCTAVES: [f32; 2] = [23.0, 7.0];
+/// Descriptors per side of the synthetic MNN benchmark (`--mnn`).
+const MNN_COUNT: usize = 4096;
+/// Their dimension.
+const MNN_DIM: usize = liftfeat_core::DESCRIPTOR_DIM;
+/// Seeds of the two synthetic descriptor sets (xorshift32, non-zero).
+const MNN_SEEDS: (u32, u32) = (0x1234_5678, 0x9abc_def1);
+/// Kibibytes per mebibyte (`/proc` reports KiB).
+const KIB_PER_MIB: f64 = 1024.0;
 
 /// Arguments of `liftfeat bench`.
 #[derive(Args, Debug)]
@@ -31,6 +45,16 @@ pub struct BenchArgs {
     /// Match int8 descriptors instead of f32.
     #[arg(long)]
     int8: bool,
+    /// Use this image (both sides of the pair) instead of the synthetic
+    /// texture; `--size` is then ignored.
+    #[arg(long, value_name = "PATH")]
+    image: Option<PathBuf>,
+    /// Also time f32 and int8 MNN of two synthetic 4096 x 4096 sets (dim 64).
+    #[arg(long)]
+    mnn: bool,
+    /// Print one JSON object instead of the text summary.
+    #[arg(long)]
+    json: bool,
     #[command(flatten)]
     common: CommonArgs,
 }
@@ -90,6 +114,86 @@ fn median(v: &mut [Duration]) -> Duration {
     v.get(v.len() / 2).copied().unwrap_or_default()
 }
 
+/// What `--json` prints: milliseconds, medians over the timed iterations.
+#[derive(Serialize, Debug)]
+struct Report {
+    width: usize,
+    height: usize,
+    iterations: usize,
+    threads: usize,
+    keypoints: usize,
+    matches: usize,
+    load_parse_ms: f64,
+    load_optimise_ms: f64,
+    preprocess_ms: f64,
+    network_ms: f64,
+    decode_ms: f64,
+    sampling_ms: f64,
+    /// Whole `extract_into` call, wall time.
+    extract_ms: f64,
+    /// Matching the pair's own features (`--int8` picks the precision).
+    matching_ms: f64,
+    /// `--mnn`: MNN of two synthetic 4096-descriptor sets.
+    mnn_f32_4096_ms: Option<f64>,
+    /// `--mnn`: the same, int8.
+    mnn_i8_4096_ms: Option<f64>,
+    /// Peak resident memory of this process after its first extract
+    /// (Linux `VmHWM`; `None` elsewhere).
+    peak_rss_mib: Option<f64>,
+}
+
+/// This process's peak resident set so far, in MiB (Linux only).
+fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / KIB_PER_MIB)
+}
+
+/// Deterministic pseudo-random unit vectors (xorshift32 from `state`).
+fn unit_vectors(count: usize, dim: usize, mut state: u32) -> Vec<f32> {
+    let mut v = Vec::with_capacity(count * dim);
+    for _ in 0..count * dim {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        v.push(state as f32 / u32::MAX as f32 - 0.5);
+    }
+    for row in v.chunks_exact_mut(dim) {
+        let norm = row.iter().map(|x| x * x).sum::<f32>().sqrt();
+        row.iter_mut().for_each(|x| *x /= norm);
+    }
+    v
+}
+
+/// Median f32 and int8 MNN times (ms) of two synthetic 4096-sets, `iters` runs each.
+fn mnn_bench(iters: usize) -> Result<(f64, f64), CliError> {
+    let a = unit_vectors(MNN_COUNT, MNN_DIM, MNN_SEEDS.0);
+    let b = unit_vectors(MNN_COUNT, MNN_DIM, MNN_SEEDS.1);
+    let (mut qa, mut qb) = (vec![0i8; a.len()], vec![0i8; b.len()]);
+    let core = |e: liftfeat_core::Error| CliError::Lib(e.into());
+    quantize(&a, &mut qa).map_err(core)?;
+    quantize(&b, &mut qb).map_err(core)?;
+    let mut words = vec![0u32; MatchWorkspace::required_len(MNN_COUNT, MNN_COUNT)];
+    let mut out = vec![Match::default(); MNN_COUNT];
+    let cfg = MatchConfig::default();
+    let mut ws = MatchWorkspace::new(&mut words);
+    let (mut tf, mut ti) = (Vec::new(), Vec::new());
+    for it in 0..iters + WARMUP {
+        let t = Instant::now();
+        match_f32(&a, &b, MNN_DIM, &cfg, &mut ws, &mut out).map_err(core)?;
+        let f = t.elapsed();
+        let t = Instant::now();
+        match_i8(&qa, &qb, MNN_DIM, &cfg, &mut ws, &mut out).map_err(core)?;
+        let i = t.elapsed();
+        if it >= WARMUP {
+            tf.push(f);
+            ti.push(i);
+        }
+    }
+    Ok((ms(median(&mut tf)), ms(median(&mut ti))))
+}
+
 /// Runs `liftfeat bench`.
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let c = &args.common;
@@ -97,42 +201,95 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     if args.iters == 0 {
         return Err(CliError::Usage("--iters must be at least 1".into()));
     }
-    let (a, b) = (texture(w, h, 0, 0)?, texture(w, h, SHIFT.0, SHIFT.1)?);
+    let (a, b) = match &args.image {
+        Some(path) => {
+            let img = c.open(path)?;
+            (img.clone(), img)
+        }
+        None => (texture(w, h, 0, 0)?, texture(w, h, SHIFT.0, SHIFT.1)?),
+    };
+    let (w, h) = (a.width(), a.height());
     let bytes = c.model_bytes()?;
     let mut ex = c.extractor(&bytes, w, h)?;
     let load = ex.backend().load_timings();
     let mut m = matcher(args.int8)?;
     let (mut fa, mut fb, mut mm) = (Features::new(), Features::new(), Matches::new());
-    let mut stages: [Vec<Duration>; 5] = Default::default();
-    let bar = ProgressBar::new((args.iters + WARMUP) as u64);
+    let mut stages: [Vec<Duration>; 6] = Default::default();
+    let mut peak = None;
+    let bar = if args.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new((args.iters + WARMUP) as u64)
+    };
     if let Ok(style) = ProgressStyle::with_template(
         "{bar:40} {pos}/{len} iterations, {elapsed} elapsed, eta {eta}",
     ) {
         bar.set_style(style);
     }
     for it in 0..args.iters + WARMUP {
+        let t = Instant::now();
         let ta = ex.extract_into(&a.view(), &mut fa)?;
+        let extract = t.elapsed();
+        if it == 0 {
+            peak = peak_rss_mib();
+        }
         ex.extract_into(&b.view(), &mut fb)?;
         let t = Instant::now();
         m.match_into(&fa, &fb, &mut mm)?;
         let matching = t.elapsed();
         if it >= WARMUP {
-            for (s, d) in
-                stages
-                    .iter_mut()
-                    .zip([ta.preprocess, ta.network, ta.decode, ta.sampling, matching])
-            {
+            for (s, d) in stages.iter_mut().zip([
+                ta.preprocess,
+                ta.network,
+                ta.decode,
+                ta.sampling,
+                extract,
+                matching,
+            ]) {
                 s.push(d);
             }
         }
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let [pre, net, dec, samp, mat] = stages.map(|mut s| ms(median(&mut s)));
+    let [pre, net, dec, samp, total, mat] = stages.map(|mut s| ms(median(&mut s)));
+    let mnn = if args.mnn {
+        Some(mnn_bench(args.iters)?)
+    } else {
+        None
+    };
+    if args.json {
+        let report = Report {
+            width: w,
+            height: h,
+            iterations: args.iters,
+            threads: c.threads,
+            keypoints: fa.len(),
+            matches: mm.len(),
+            load_parse_ms: ms(load.parse),
+            load_optimise_ms: ms(load.typing + load.optimise),
+            preprocess_ms: pre,
+            network_ms: net,
+            decode_ms: dec,
+            sampling_ms: samp,
+            extract_ms: total,
+            matching_ms: mat,
+            mnn_f32_4096_ms: mnn.map(|m| m.0),
+            mnn_i8_4096_ms: mnn.map(|m| m.1),
+            peak_rss_mib: peak,
+        };
+        let text = serde_json::to_string(&report)
+            .map_err(|e| CliError::Usage(format!("cannot write JSON: {e}")))?;
+        println!("{text}");
+        return Ok(());
+    }
+    if let Some((f, i)) = mnn {
+        println!("MNN {MNN_COUNT} x {MNN_COUNT}, dim {MNN_DIM}: f32 {f:.2} ms, int8 {i:.2} ms");
+    }
     println!(
         "{w}x{h}, {} iterations, {} thread(s){}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
          optimise {:.0} ms | median per image: preprocess {pre:.2} ms, network {net:.2} ms, \
-         decode {dec:.2} ms, sampling {samp:.2} ms | median per pair: matching {mat:.2} ms",
+         decode {dec:.2} ms, sampling {samp:.2} ms, extract {total:.2} ms | median per pair: matching {mat:.2} ms",
         args.iters,
         c.threads,
         if args.int8 { ", int8 matching" } else { "" },
@@ -154,6 +311,22 @@ mod tests {
         assert_eq!(parse_size("640x480"), Ok((640, 480)));
         assert!(parse_size("640").is_err());
         assert!(parse_size("0x480").is_err());
+    }
+
+    #[test]
+    fn synthetic_descriptors_are_unit_and_distinct() {
+        let v = unit_vectors(3, MNN_DIM, MNN_SEEDS.0);
+        for row in v.chunks_exact(MNN_DIM) {
+            let norm = row.iter().map(|x| x * x).sum::<f32>().sqrt();
+            assert!((norm - 1.0).abs() < 1e-5, "norm {norm}");
+        }
+        assert_ne!(v[..MNN_DIM], v[MNN_DIM..2 * MNN_DIM]);
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn peak_memory_is_read_on_linux() {
+        assert!(peak_rss_mib().is_some_and(|m| m > 0.0));
     }
 
     #[test]

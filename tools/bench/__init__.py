@@ -1,0 +1,1 @@
+"""Speed comparison of LiftFeat implementations on one machine (issue #8)."""

@@ -1,0 +1,29 @@
+"""The comparison harness's helpers: per-round ratios, child processes, sizes."""
+
+import sys
+
+import pytest
+
+from tools.bench import stats
+from tools.bench.compare import parse_size
+
+def test_ratio_is_the_median_of_per_round_ratios():
+    # Round ratios 0.5, 2.0, 1.0: the median is 1.0, not the ratio of medians (1.5 / 2).
+    assert stats.ratio_per_round([1.0, 4.0, 1.5], [2.0, 2.0, 1.5]) == pytest.approx(1.0)
+    with pytest.raises(ValueError):
+        stats.ratio_per_round([1.0], [0.0])
+
+
+def test_failing_child_raises_with_its_stderr():
+    with pytest.raises(RuntimeError, match="boom"):
+        stats.run_checked([sys.executable, "-c", "import sys; sys.exit('boom')"])
+
+
+def test_size_parses_width_by_height():
+    assert parse_size("640x480") == (640, 480)
+    with pytest.raises(Exception):
+        parse_size("640")
+
+
+def test_checked_child_returns_its_stdout():
+    assert stats.run_checked([sys.executable, "-c", "print('ok')"]).strip() == "ok"
