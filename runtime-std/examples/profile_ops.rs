@@ -80,6 +80,12 @@ fn main() -> Res<()> {
         }
     }
     let graph = plan.model();
+    println!("tract ISA set: {:?}", tract_linalg::isa::native());
+    #[cfg(target_arch = "x86_64")]
+    println!(
+        "AMX int8 usable (CPUID + Linux XTILEDATA permission granted): {}",
+        tract_linalg::x86_64::amx::has_amx_int8()
+    );
     let per_run = |d: Duration| d.as_secs_f64() * MS / runs.max(1) as f64;
     println!(
         "{path} {height}x{width}, {threads} thread(s), {runs} runs: load+optimise {:.0} ms, \

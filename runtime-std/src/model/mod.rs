@@ -10,6 +10,7 @@
 
 mod load;
 mod outputs;
+mod vector_state;
 
 use std::path::Path;
 use std::sync::Arc;
@@ -209,7 +210,9 @@ impl Model {
         let inference = |e: tract_onnx::prelude::TractError| Error::Inference(format!("{e:#}"));
         let tensor = Tensor::from_shape(&[1, 1, height, width], image).map_err(inference)?;
         let inputs: TVec<TValue> = std::iter::once(tensor.into_tvalue()).collect();
-        let outputs = self.state.run(inputs).map_err(inference)?;
+        let outputs = self.state.run(inputs).map_err(inference);
+        vector_state::clear_upper_halves();
+        let outputs = outputs?;
         self.outputs.store(outputs, &self.index)?;
         Ok(())
     }
