@@ -103,7 +103,7 @@ fn main() -> Res<()> {
         e.1 += 1;
     }
     let mut ops: Vec<_> = by_op.into_iter().collect();
-    ops.sort_by(|a, b| b.1 .0.cmp(&a.1 .0));
+    ops.sort_by_key(|o| std::cmp::Reverse(o.1 .0));
     println!("| op | nodes | ms per run | share |");
     println!("|---|---|---|---|");
     for (name, (d, n)) in &ops {
@@ -111,7 +111,7 @@ fn main() -> Res<()> {
         println!("| {name} | {n} | {:.1} | {share:.0} % |", per_run(*d));
     }
     let mut nodes: Vec<_> = per_node.into_iter().collect();
-    nodes.sort_by(|a, b| b.1.cmp(&a.1));
+    nodes.sort_by_key(|n| std::cmp::Reverse(n.1));
     println!("\nslowest nodes:");
     for (id, d) in nodes.iter().take(TOP_NODES) {
         let node = graph.node(*id);
