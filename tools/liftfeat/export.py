@@ -11,7 +11,9 @@ into the convolutions; the per-cell regrouping is reshape/transpose.
 """
 
 import argparse
+import copy
 import pathlib
+import types
 import sys
 import warnings
 
@@ -19,6 +21,7 @@ import numpy as np
 import torch
 
 from .heads import DESCRIPTOR_DIM, KEYPOINT_CHANNELS, NORMAL_DIM
+from .lifting import AftAttention
 from .model import SIZE_MULTIPLE, LiftFeat, load_checkpoint
 from .seeded import seeded_model
 
@@ -54,10 +57,40 @@ def check_size(height: int, width: int):
             raise ValueError(f"{name} must be a positive multiple of {SIZE_MULTIPLE}, got {v}")
 
 
+def _aft_forward_explicit(self, d):
+    """AftAttention.forward with the cell softmax written out.
+
+    ``sum_N softmax_N(k) * v = sum_N e * v / sum_N e`` with
+    ``e = exp(k - max_N k)``: the same arithmetic up to rounding, as
+    ReduceMax / Exp / ReduceSum / Div. tract's Softmax over the N cells
+    (a leading axis of ``(N, C)``, whatever the ONNX layout: its axis
+    propagation moves transposes away) took about 300 ms per layer at VGA
+    on one thread; its reductions take a few.
+    """
+    q = self.query(d)
+    k = self.key(d)
+    e = torch.exp(k - k.amax(dim=1, keepdim=True))
+    g = (e * self.value(d)).sum(dim=1, keepdim=True) / e.sum(dim=1, keepdim=True)
+    return d + self.proj(q * g)
+
+
+def export_form(model: LiftFeat) -> LiftFeat:
+    """A copy of ``model`` whose graph exports in the fast form (same outputs)."""
+    fast = copy.deepcopy(model).eval()
+    for module in fast.modules():
+        if isinstance(module, AftAttention):
+            module.forward = types.MethodType(_aft_forward_explicit, module)
+    return fast
+
+
 def export(model: LiftFeat, path, height: int, width: int, dynamic: bool = False):
-    """Write the ONNX graph of ``model`` at the given input size."""
+    """Write the ONNX graph of ``model`` at the given input size.
+
+    The graph is that of :func:`export_form` (explicit cell softmax);
+    :func:`compare` checks it against the unmodified ``model``.
+    """
     check_size(height, width)
-    model = model.eval()
+    model = export_form(model)
     dummy = torch.zeros(1, 1, height, width)
     axes = None
     if dynamic:
