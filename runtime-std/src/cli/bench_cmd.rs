@@ -263,7 +263,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             width: w,
             height: h,
             iterations: args.iters,
-            threads: c.threads,
+            threads: c.threads(),
             keypoints: fa.len(),
             matches: mm.len(),
             load_parse_ms: ms(load.parse),

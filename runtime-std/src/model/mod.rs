@@ -70,7 +70,7 @@ impl ModelConfig {
     /// # Errors
     /// [`Error::InputSize`] if a side is zero or not a multiple of 32.
     pub fn validate(&self) -> Result<()> {
-        let ok = |s: usize| s > 0 && s % INPUT_MULTIPLE == 0;
+        let ok = |s: usize| s > 0 && s.is_multiple_of(INPUT_MULTIPLE);
         if ok(self.input.height) && ok(self.input.width) {
             Ok(())
         } else {
