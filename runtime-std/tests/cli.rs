@@ -220,7 +220,7 @@ fn match_with_a_board_runs_and_honours_the_top_k_flag() {
     let (ok, stdout, stderr) = run(&args);
     assert!(ok, "{stdout}{stderr}");
     assert!(
-        stdout.contains("100 keypoints") && stdout.contains("matches"),
+        stdout.contains("kept 100 of") && stdout.contains("matches"),
         "{stdout}"
     );
 }
