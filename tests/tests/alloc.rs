@@ -119,8 +119,9 @@ fn steady_state_extraction_and_matching_allocate_nothing() {
         );
         let cfg = cfg.with_resize(ResizeMode::Fit);
         let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), cfg).unwrap();
-        let small =
-            Image::from_raw(vec![90; 40 * 30], 40, 30, liftfeat::PixelFormat::Gray8).unwrap();
+        // Not uniform: a uniform frame skips the network (EmptyReason::UniformImage).
+        let texture = (0..40 * 30).map(|i| (i * 7 % 251) as u8).collect();
+        let small = Image::from_raw(texture, 40, 30, liftfeat::PixelFormat::Gray8).unwrap();
         assert_eq!(
             second_frame(&mut ex, [&small.view(), &small.view()]),
             0,

@@ -135,11 +135,18 @@ fn fixed_size_model_rejects_another_size() {
 fn wrong_output_shape_is_reported_with_the_expected_shape() {
     let bytes = identity_model("image", &[1, 1, 64, 64], &NAMES);
     let err = Model::from_bytes(&bytes, ModelConfig::new(64, 64)).unwrap_err();
-    let Error::ModelShape { what, expected, .. } = &err else {
+    // The descriptor width is checked first: 1 channel instead of 64.
+    let Error::ModelShape {
+        what,
+        expected,
+        found,
+    } = &err
+    else {
         panic!("{err}")
     };
-    assert_eq!(what, "output `descriptors`", "{err}");
-    assert!(expected.contains("[1, 64, 8, 8]"), "{err}");
+    assert!(what.contains("output `descriptors`"), "{err}");
+    assert!(expected.contains("64"), "{err}");
+    assert!(found.contains("[1, 1, 64, 64]"), "{err}");
 }
 
 #[test]
