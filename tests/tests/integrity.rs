@@ -12,13 +12,9 @@ use liftfeat::{Error, Model, ModelConfig, DESCRIPTOR_DIM};
 use prost::Message;
 use tract_onnx::pb;
 
-/// ONNX element types.
-const ONNX_FLOAT: i32 = 1;
-const ONNX_INT64: i32 = 7;
-/// An opset every op used below exists in.
-const OPSET: i64 = 13;
-/// ONNX IR version written by current exporters.
-const IR_VERSION: i64 = 8;
+mod support;
+use support::onnx::{ints, node, IR_VERSION, ONNX_FLOAT, ONNX_INT64, OPSET};
+
 /// Side of the synthetic models in pixels, and their cell grid.
 const SIDE: i64 = 32;
 const CELLS: i64 = SIDE / 8;
@@ -178,31 +174,6 @@ fn value_info(name: &str, elem_type: i32, shape: &[i64]) -> pb::ValueInfoProto {
             })),
             ..Default::default()
         }),
-        ..Default::default()
-    }
-}
-
-fn node(
-    op: &str,
-    inputs: &[&str],
-    output: &str,
-    attribute: Vec<pb::AttributeProto>,
-) -> pb::NodeProto {
-    pb::NodeProto {
-        input: inputs.iter().map(|s| (*s).into()).collect(),
-        output: vec![output.into()],
-        name: output.into(),
-        op_type: op.into(),
-        attribute,
-        ..Default::default()
-    }
-}
-
-fn ints(name: &str, v: &[i64]) -> pb::AttributeProto {
-    pb::AttributeProto {
-        name: name.into(),
-        ints: v.to_vec(),
-        r#type: pb::attribute_proto::AttributeType::Ints as i32,
         ..Default::default()
     }
 }

@@ -9,17 +9,13 @@ use liftfeat_tests::Fixture;
 use prost::Message;
 use tract_onnx::pb;
 
+mod support;
+use support::onnx::{ints, node, IR_VERSION, ONNX_FLOAT, ONNX_INT64, OPSET};
+
 fn seeded_config(f: &Fixture) -> ModelConfig {
     let p = f.manifest.padded_size;
     ModelConfig::new(p.height, p.width)
 }
-
-/// ONNX element type of f32.
-const ONNX_FLOAT: i32 = 1;
-/// An opset every op used below exists in.
-const OPSET: i64 = 13;
-/// ONNX IR version written by current exporters.
-const IR_VERSION: i64 = 8;
 
 fn value_info(name: &str, shape: &[i64]) -> pb::ValueInfoProto {
     use pb::tensor_shape_proto::{dimension::Value, Dimension};
@@ -185,35 +181,8 @@ fn wrong_input_name_or_rank_is_rejected() {
     );
 }
 
-/// ONNX element type of i64.
-const ONNX_INT64: i32 = 7;
 /// Side of the synthetic models in pixels (an 8 x 8 cell grid).
 const SYNTH_SIDE: i64 = 64;
-
-fn node(
-    op: &str,
-    inputs: &[&str],
-    output: &str,
-    attribute: Vec<pb::AttributeProto>,
-) -> pb::NodeProto {
-    pb::NodeProto {
-        input: inputs.iter().map(|s| (*s).into()).collect(),
-        output: vec![output.into()],
-        name: output.into(),
-        op_type: op.into(),
-        attribute,
-        ..Default::default()
-    }
-}
-
-fn ints(name: &str, v: &[i64]) -> pb::AttributeProto {
-    pb::AttributeProto {
-        name: name.into(),
-        ints: v.to_vec(),
-        r#type: pb::attribute_proto::AttributeType::Ints as i32,
-        ..Default::default()
-    }
-}
 
 fn int64_tensor(name: &str, v: &[i64]) -> pb::TensorProto {
     pb::TensorProto {
