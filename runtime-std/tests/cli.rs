@@ -2,12 +2,10 @@
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
 
-fn data() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data")
-}
+mod common;
+use common::{data, liftfeat};
 
 fn model() -> PathBuf {
     data().join("parity/seeded/liftfeat_seeded_128x160.onnx")
@@ -17,28 +15,8 @@ fn image(side: &str) -> PathBuf {
     data().join(format!("images/oakd_bedroom_chair_{side}_160x120.png"))
 }
 
-/// Runs the `liftfeat` binary, through `LIFTFEAT_CLI_RUNNER` when set: a
-/// command prefix such as `qemu-aarch64-static -L /usr/aarch64-linux-gnu`
-/// for a cross-built binary (CI's aarch64 step; no binfmt_misc there).
-fn liftfeat(args: &[&std::ffi::OsStr]) -> Output {
-    let bin = env!("CARGO_BIN_EXE_liftfeat");
-    let runner = std::env::var("LIFTFEAT_CLI_RUNNER").unwrap_or_default();
-    let mut words = runner.split_whitespace();
-    let mut cmd = match words.next() {
-        Some(program) => {
-            let mut c = Command::new(program);
-            c.args(words).arg(bin);
-            c
-        }
-        None => Command::new(bin),
-    };
-    cmd.args(args).output().unwrap()
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("liftfeat-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("cli", name)
 }
 
 #[test]

@@ -4,13 +4,11 @@
 #![allow(clippy::unwrap_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
+mod common;
+use common::{check_ok, data, liftfeat};
 
 type Mat3 = [[f64; 3]; 3];
-
-fn data() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data")
-}
 
 fn demo(side: &str) -> image::GrayImage {
     image::open(data().join(format!("images/oakd_bedroom_chair_{side}_160x120.png")))
@@ -18,18 +16,8 @@ fn demo(side: &str) -> image::GrayImage {
         .to_luma8()
 }
 
-fn liftfeat(args: &[&std::ffi::OsStr]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_liftfeat"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("liftfeat-eval-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("eval-cli", name)
 }
 
 fn inverse(m: &Mat3) -> Mat3 {
@@ -96,16 +84,6 @@ fn tiny_hpatches(dir: &Path) {
             write_h(&seq.join(format!("H_1_{}", k + 2)), h);
         }
     }
-}
-
-fn check_ok(out: &Output) -> String {
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
 }
 
 #[test]

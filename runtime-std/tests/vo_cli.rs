@@ -6,19 +6,17 @@
 #![allow(clippy::unwrap_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod common;
+use common::{check_ok, data, liftfeat};
 
 fn demo() -> image::GrayImage {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../tests/data/images/oakd_bedroom_chair_left_160x120.png");
+    let p = data().join("images/oakd_bedroom_chair_left_160x120.png");
     image::open(p).unwrap().to_luma8()
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("liftfeat-vo-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("vo-cli", name)
 }
 
 /// Frames `00000i.png` shifted right by `2 i` pixels, poses 0.1 apart along x.
@@ -44,28 +42,19 @@ fn vo_writes_trajectory_picture_json_and_poses() {
     sequence(&dir, 4);
     let (png, json, txt) = (dir.join("t.png"), dir.join("t.json"), dir.join("est.txt"));
     let gt = dir.join("poses.txt");
-    let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
-        .args([
-            "vo".as_ref(),
-            dir.as_os_str(),
-            "--gt".as_ref(),
-            gt.as_os_str(),
-        ])
-        .args([
-            "--out".as_ref(),
-            png.as_os_str(),
-            "--json".as_ref(),
-            json.as_os_str(),
-        ])
-        .args(["--poses".as_ref(), txt.as_os_str()])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = liftfeat(&[
+        "vo".as_ref(),
+        dir.as_os_str(),
+        "--gt".as_ref(),
+        gt.as_os_str(),
+        "--out".as_ref(),
+        png.as_os_str(),
+        "--json".as_ref(),
+        json.as_os_str(),
+        "--poses".as_ref(),
+        txt.as_os_str(),
+    ]);
+    let stdout = check_ok(&out);
     assert!(
         stdout.contains("4 frames 160x120") && stdout.contains("ATE RMSE"),
         "{stdout}"
@@ -95,12 +84,9 @@ fn vo_needs_intrinsics_and_enough_poses() {
     sequence(&dir, 3);
     std::fs::remove_file(dir.join("intrinsics.txt")).unwrap();
     let run = |extra: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
-            .arg("vo")
-            .arg(&dir)
-            .args(extra)
-            .output()
-            .unwrap();
+        let mut args: Vec<&std::ffi::OsStr> = vec!["vo".as_ref(), dir.as_os_str()];
+        args.extend(extra.iter().map(|a| std::ffi::OsStr::new(*a)));
+        let out = liftfeat(&args);
         assert!(!out.status.success());
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
