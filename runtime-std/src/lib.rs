@@ -35,7 +35,7 @@
 //! # Threads
 //! [`Model`] and [`Extractor`] are `Send` but not shared: each runs one frame
 //! at a time through `&mut self`. Supported, and tested bit for bit against
-//! a sequential run (`tests/tests/concurrency.rs`):
+//! a sequential run (`tests/tests/integration/concurrency.rs`):
 //! - one [`Extractor`] per thread with a model from [`Model::fork`] (shares
 //!   the optimised network read-only through an `Arc`; no re-loading);
 //! - one [`Extractor`] per thread with its own [`Model::from_bytes`] /

@@ -1,7 +1,7 @@
 //! `liftfeat vo` end to end on a few shifted copies of a demo image: the
 //! plumbing (frames, intrinsics file, ground truth, picture, JSON, KITTI
 //! output). A planar shift is no 3D scene, so accuracy is tested elsewhere
-//! (tests/tests/vo.rs, on the rendered sequence).
+//! (tests/tests/integration/vo.rs, on the rendered sequence).
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 

@@ -9,8 +9,7 @@ use liftfeat_tests::Fixture;
 use prost::Message;
 use tract_onnx::pb;
 
-mod support;
-use support::onnx::{ints, node, IR_VERSION, ONNX_FLOAT, ONNX_INT64, OPSET};
+use crate::support::onnx::{ints, node, IR_VERSION, ONNX_FLOAT, ONNX_INT64, OPSET};
 
 fn seeded_config(f: &Fixture) -> ModelConfig {
     let p = f.manifest.padded_size;

@@ -12,8 +12,7 @@ use liftfeat::{Error, Model, ModelConfig, DESCRIPTOR_DIM};
 use prost::Message;
 use tract_onnx::pb;
 
-mod support;
-use support::onnx::{ints, node, IR_VERSION, ONNX_FLOAT, ONNX_INT64, OPSET};
+use crate::support::onnx::{ints, node, IR_VERSION, ONNX_FLOAT, ONNX_INT64, OPSET};
 
 /// Side of the synthetic models in pixels, and their cell grid.
 const SIDE: i64 = 32;
