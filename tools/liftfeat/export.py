@@ -11,6 +11,7 @@ into the convolutions; the per-cell regrouping is reshape/transpose.
 """
 
 import argparse
+import contextlib
 import copy
 import pathlib
 import types
@@ -20,6 +21,7 @@ import warnings
 import numpy as np
 import torch
 
+from . import heads, layers
 from .heads import DESCRIPTOR_DIM, KEYPOINT_CHANNELS, NORMAL_DIM
 from .lifting import AftAttention
 from .model import SIZE_MULTIPLE, LiftFeat, load_checkpoint
@@ -83,11 +85,27 @@ def export_form(model: LiftFeat) -> LiftFeat:
     return fast
 
 
+@contextlib.contextmanager
+def separable_upsampling():
+    """Trace the x2 upsamplings as :func:`layers.upsample2x_separable`.
+
+    The modules call the module-level ``upsample2x`` of ``layers`` and
+    ``heads``; both names point at the separable form inside the block.
+    """
+    saved = (layers.upsample2x, heads.upsample2x)
+    layers.upsample2x = heads.upsample2x = layers.upsample2x_separable
+    try:
+        yield
+    finally:
+        layers.upsample2x, heads.upsample2x = saved
+
+
 def export(model: LiftFeat, path, height: int, width: int, dynamic: bool = False):
     """Write the ONNX graph of ``model`` at the given input size.
 
-    The graph is that of :func:`export_form` (explicit cell softmax);
-    :func:`compare` checks it against the unmodified ``model``.
+    The graph is that of :func:`export_form` (explicit cell softmax), traced
+    with :func:`separable_upsampling`; :func:`compare` checks it against the
+    unmodified ``model``.
     """
     check_size(height, width)
     model = export_form(model)
@@ -97,7 +115,7 @@ def export(model: LiftFeat, path, height: int, width: int, dynamic: bool = False
         cells = {2: f"{DYNAMIC_H}_cells", 3: f"{DYNAMIC_W}_cells"}
         axes = {INPUT_NAME: {2: DYNAMIC_H, 3: DYNAMIC_W}, OUTPUT_NAMES[2]: {2: DYNAMIC_H, 3: DYNAMIC_W}}
         axes.update({name: dict(cells) for name in OUTPUT_NAMES[:2]})
-    with torch.no_grad(), warnings.catch_warnings():
+    with torch.no_grad(), warnings.catch_warnings(), separable_upsampling():
         # The legacy exporter warns that it is legacy and that the instance
         # norm uses input statistics; both are intended here.
         warnings.simplefilter("ignore")

@@ -17,6 +17,11 @@ H, W = 64, 96
 TOLERANCE = {"descriptors": 1e-4, "logits": 1e-3, "normals": 1e-4}
 #: Fine-matcher first layer shape; must not appear in the graph.
 FINE_MATCHER_SHAPE = (512, 128)
+#: Distinct x2 upsamplings in the graph: upsample4, upsample5 and one per
+#: depth-head step (its two calls on the same tensor are merged on export).
+UPSAMPLINGS = 5
+#: Slices of one separable x2 upsampling: 4 per axis, 2 axes.
+SLICES_PER_UPSAMPLING = 8
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +42,9 @@ def test_fixed_export_contract_and_diff(checkpoint, tmp_path):
     dims = [[d.dim_value for d in o.type.tensor_type.shape.dim] for o in graph_model.graph.output]
     assert dims == [[1, 64, H // 8, W // 8], [1, 65, H // 8, W // 8], [1, 3, H, W]]
     ops = collections.Counter(n.op_type for n in graph_model.graph.node)
-    assert ops["BatchNormalization"] == 0 and ops["Slice"] == 0 and ops["InstanceNormalization"] == 1
+    assert ops["BatchNormalization"] == 0 and ops["InstanceNormalization"] == 1
+    # Upsampling is separable (no Resize); the per-cell unfold adds no Slice.
+    assert ops["Resize"] == 0 and ops["Slice"] == UPSAMPLINGS * SLICES_PER_UPSAMPLING
     shapes = {tuple(t.dims) for t in graph_model.graph.initializer}
     assert FINE_MATCHER_SHAPE not in shapes
     diffs = ex.compare(model, out, ex.check_image(H, W))
@@ -53,6 +60,25 @@ def test_dynamic_export_runs_at_two_sizes(checkpoint, tmp_path):
         diffs = ex.compare(model, out, ex.check_image(h, w))
         for name, diff in diffs.items():
             assert diff < TOLERANCE[name], (h, w, name, diff)
+
+
+@pytest.mark.parametrize("shape", [(1, 3, 1, 1), (1, 2, 1, 5), (1, 4, 7, 3), (2, 8, 15, 20)])
+def test_separable_upsampling_equals_interpolate(shape):
+    from tools.liftfeat import layers
+
+    x = torch.randn(*shape, generator=torch.Generator().manual_seed(sum(shape)))
+    want = layers.upsample2x(x)
+    got = layers.upsample2x_separable(x)
+    assert got.shape == want.shape
+    assert (got - want).abs().max().item() < 1e-6
+
+
+def test_separable_upsampling_is_restored_after_export(tmp_path):
+    from tools.liftfeat import heads, layers
+
+    before = (layers.upsample2x, heads.upsample2x)
+    ex.export(seeded_model(1), tmp_path / "r.onnx", H, W)
+    assert (layers.upsample2x, heads.upsample2x) == before
 
 
 def test_export_rejects_bad_size(tmp_path):
