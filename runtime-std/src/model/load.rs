@@ -14,6 +14,7 @@ use tract_onnx::tract_hir::infer::Factoid;
 use tract_onnx::tract_hir::internal::DimLike;
 
 use super::outputs::{OutputIndex, OUTPUT_NAMES};
+use super::proto_check;
 use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME};
 use crate::error::{Error, Result};
 
@@ -48,15 +49,18 @@ fn shape_err(
 /// Parses, checks and optimises `bytes` for the input size in `config`.
 pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let t0 = Instant::now();
-    let model = tract_onnx::onnx()
-        .model_for_read(&mut Cursor::new(bytes))
+    let onnx = tract_onnx::onnx();
+    let proto = onnx
+        .proto_model_for_read(&mut Cursor::new(bytes))
         .map_err(invalid)?;
+    proto_check::check(&proto)?;
+    let model = unwind_to_error("parsing", || onnx.model_for_proto_model(&proto))?;
     let t1 = Instant::now();
     let model = pin_input(model, config.input)?;
-    let typed = model.into_typed().map_err(invalid)?;
+    let typed = unwind_to_error("type analysis", || model.into_typed())?;
     let index = check_outputs(&typed, config.input)?;
     let t2 = Instant::now();
-    let optimised = typed.into_optimized().map_err(invalid)?;
+    let optimised = unwind_to_error("optimisation", || typed.into_optimized())?;
     let options = RunOptions {
         executor: executor(config.threads)?,
         ..RunOptions::default()
@@ -74,6 +78,28 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
             optimise: t3 - t2,
         },
     })
+}
+
+/// Runs one tract stage on untrusted graph data; a panic inside tract (one
+/// the checks before it did not foresee) becomes [`Error::ModelInvalid`].
+/// Only where panics unwind: the board profiles' `panic = "abort"` aborts.
+fn unwind_to_error<T>(
+    stage: &str,
+    f: impl FnOnce() -> tract_onnx::prelude::TractResult<T>,
+) -> Result<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r.map_err(invalid),
+        Err(payload) => {
+            let why = payload
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown".to_string());
+            Err(Error::ModelInvalid(format!(
+                "tract panicked during {stage}: {why}"
+            )))
+        }
+    }
 }
 
 /// A private tract thread pool for `threads > 1`, none (the calling thread) otherwise.

@@ -11,6 +11,7 @@
 pub mod integrity;
 mod load;
 mod outputs;
+mod proto_check;
 mod vector_state;
 
 use std::path::Path;

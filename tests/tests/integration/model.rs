@@ -5,7 +5,7 @@
 
 use liftfeat::{Error, Model, ModelConfig};
 use liftfeat_core::backend::Backend;
-use liftfeat_tests::Fixture;
+use liftfeat_tests::{data_dir, Fixture};
 use prost::Message;
 use tract_onnx::pb;
 
@@ -142,6 +142,54 @@ fn wrong_output_shape_is_reported_with_the_expected_shape() {
     assert!(what.contains("output `descriptors`"), "{err}");
     assert!(expected.contains("64"), "{err}");
     assert!(found.contains("[1, 1, 64, 64]"), "{err}");
+}
+
+/// `identity_model` decoded, changed by `edit` and encoded again.
+fn edited_model(edit: impl FnOnce(&mut pb::GraphProto)) -> Vec<u8> {
+    let bytes = identity_model("image", &[1, 1, 64, 64], &NAMES);
+    let mut model = pb::ModelProto::decode(bytes.as_slice()).unwrap();
+    edit(model.graph.as_mut().unwrap());
+    model.encode_to_vec()
+}
+
+fn invalid_message(bytes: &[u8]) -> String {
+    match Model::from_bytes(bytes, ModelConfig::new(64, 64)) {
+        Err(Error::ModelInvalid(why)) => why,
+        other => panic!("expected ModelInvalid, got {:?}", other.err()),
+    }
+}
+
+/// Fuzz finding (`model_load`, 2026-12-12): tract 0.23 panicked ("no entry
+/// found for key") on a graph output that nothing produces. The input the
+/// fuzzer found is kept in `tests/data/fuzz/`.
+#[test]
+fn graph_output_produced_by_nothing_is_invalid_not_a_panic() {
+    let found = std::fs::read(data_dir().join("fuzz/model_load_unknown_output.bin")).unwrap();
+    assert!(Model::from_bytes(&found, ModelConfig::new(32, 32)).is_err());
+    let bytes = edited_model(|g| g.output.push(value_info("nowhere", &[1, 1, 64, 64])));
+    let why = invalid_message(&bytes);
+    assert!(why.contains("`nowhere`"), "{why}");
+    let bytes = edited_model(|g| g.output[0].name.clear());
+    assert!(invalid_message(&bytes).contains("graph output ``"));
+}
+
+#[test]
+fn subgraphs_and_missing_graphs_are_refused() {
+    let bytes = edited_model(|g| {
+        let body = g.clone();
+        g.node[0].attribute.push(pb::AttributeProto {
+            name: "then_branch".into(),
+            g: Some(body),
+            r#type: pb::attribute_proto::AttributeType::Graph as i32,
+            ..Default::default()
+        });
+    });
+    assert!(invalid_message(&bytes).contains("subgraph"));
+    let empty = pb::ModelProto {
+        ir_version: IR_VERSION,
+        ..Default::default()
+    };
+    assert!(invalid_message(&empty.encode_to_vec()).contains("no graph"));
 }
 
 #[test]
