@@ -7,12 +7,32 @@ use tract_onnx::pb;
 
 use crate::error::{Error, Result};
 
+/// Spatial axes of every convolution and pooling of a LiftFeat graph.
+const SPATIAL_DIMS: usize = 2;
+/// Convolution and pooling ops whose geometry attributes are checked.
+const WINDOWED_OPS: [&str; 7] = [
+    "Conv",
+    "ConvTranspose",
+    "ConvInteger",
+    "QLinearConv",
+    "MaxPool",
+    "AveragePool",
+    "LpPool",
+];
+/// Attributes with one value per spatial axis.
+const PER_AXIS_ATTRIBUTES: [&str; 4] = ["kernel_shape", "strides", "dilations", "output_padding"];
+/// The attribute with a begin and an end value per spatial axis.
+const PADS: &str = "pads";
+
 /// Refuses, before tract builds its graph:
 /// - a graph without a `graph` field;
 /// - a graph output named by no graph input, initializer, node output or
 ///   node input (tract looks the name up with an indexing panic);
 /// - subgraphs (`If` / `Loop` / `Scan` bodies): a LiftFeat network has none,
-///   and tract parses them with the same lookup.
+///   and tract parses them with the same lookup;
+/// - convolutions and poolings whose `kernel_shape` / `strides` /
+///   `dilations` / `output_padding` do not have 2 values or `pads` not 4
+///   (tract indexes them by axis during type analysis).
 pub(super) fn check(model: &pb::ModelProto) -> Result<()> {
     let graph = model
         .graph
@@ -27,6 +47,13 @@ pub(super) fn check(model: &pb::ModelProto) -> Result<()> {
             "node `{}` ({}) has a subgraph; a LiftFeat graph has no control flow",
             node.name, node.op_type
         )));
+    }
+    for node in graph
+        .node
+        .iter()
+        .filter(|n| WINDOWED_OPS.contains(&n.op_type.as_str()))
+    {
+        check_window(node)?;
     }
     let known: HashSet<&str> = graph
         .input
@@ -53,6 +80,29 @@ pub(super) fn check(model: &pb::ModelProto) -> Result<()> {
         ))),
         None => Ok(()),
     }
+}
+
+/// The geometry attributes of one convolution or pooling are 2-D.
+fn check_window(node: &pb::NodeProto) -> Result<()> {
+    for a in &node.attribute {
+        let want = if a.name == PADS {
+            2 * SPATIAL_DIMS
+        } else if PER_AXIS_ATTRIBUTES.contains(&a.name.as_str()) {
+            SPATIAL_DIMS
+        } else {
+            continue;
+        };
+        if a.ints.len() != want {
+            return Err(invalid(&format!(
+                "node `{}` ({}): attribute `{}` has {} values, expected {want} (2-D)",
+                node.name,
+                node.op_type,
+                a.name,
+                a.ints.len()
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn invalid(what: &str) -> Error {

@@ -173,6 +173,23 @@ fn graph_output_produced_by_nothing_is_invalid_not_a_panic() {
     assert!(invalid_message(&bytes).contains("graph output ``"));
 }
 
+/// Fuzz finding (`model_load`, 2026-12-12): tract 0.23 panicked (index out
+/// of bounds in its padding computation) on a Conv with 3 `pads` values.
+#[test]
+fn conv_and_pool_geometry_must_be_two_dimensional() {
+    let found = std::fs::read(data_dir().join("fuzz/model_load_conv_pads.bin")).unwrap();
+    let why = match Model::from_bytes(&found, ModelConfig::new(32, 32)) {
+        Err(Error::ModelInvalid(why)) => why,
+        other => panic!("expected ModelInvalid, got {:?}", other.err()),
+    };
+    assert!(why.contains("`pads` has 3 values, expected 4"), "{why}");
+    let bytes = edited_model(|g| {
+        g.node[0].op_type = "MaxPool".into();
+        g.node[0].attribute.push(ints("kernel_shape", &[2, 2, 2]));
+    });
+    assert!(invalid_message(&bytes).contains("`kernel_shape` has 3 values, expected 2"));
+}
+
 #[test]
 fn subgraphs_and_missing_graphs_are_refused() {
     let bytes = edited_model(|g| {
