@@ -95,7 +95,7 @@ pub use liftfeat_core::detect::{DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD};
 pub use liftfeat_core::sample::Interpolation;
 pub use liftfeat_core::view::GridSize;
 pub use liftfeat_core::{Keypoint, DESCRIPTOR_DIM, NORMAL_CHANNELS};
-pub use matcher::{Match, MatchOptions, Matcher, Matches, Precision};
+pub use matcher::{Match, MatchOptions, Matcher, Matches, Precision, MIN_ROWS_PER_THREAD};
 pub use model::{LoadTimings, Model, ModelConfig};
 pub use preprocess::ResizeMode;
 pub use to_view::ToImageView;

@@ -1,10 +1,14 @@
 //! [`Matcher`]: mutual nearest neighbours between two [`Features`], on f32
-//! or int8 descriptors, with optional minimum cosine and ratio test.
+//! or int8 descriptors, with optional minimum cosine and ratio test, on one
+//! or several threads.
 
-use liftfeat_core::matching::{
-    match_f32, match_i8, MatchConfig, MatchWorkspace, MIN_COSSIM_OFF, RATIO_OFF,
-};
+mod split;
+
+use liftfeat_core::matching::{MatchConfig, MatchWorkspace, MIN_COSSIM_OFF, RATIO_OFF};
 use liftfeat_core::DESCRIPTOR_DIM;
+
+use split::Element;
+pub use split::MIN_ROWS_PER_THREAD;
 
 pub use liftfeat_core::matching::Match;
 
@@ -32,6 +36,10 @@ pub struct MatchOptions {
     pub ratio: f32,
     /// Which descriptors to compare.
     pub precision: Precision,
+    /// Threads to match on (0 and 1: the calling thread only). Each thread
+    /// gets at least [`MIN_ROWS_PER_THREAD`] rows of the first set; the
+    /// matches are the same for any count.
+    pub threads: usize,
 }
 
 impl Default for MatchOptions {
@@ -47,6 +55,7 @@ impl MatchOptions {
             min_cossim: MIN_COSSIM_OFF,
             ratio: RATIO_OFF,
             precision: Precision::F32,
+            threads: 1,
         }
     }
 
@@ -65,6 +74,12 @@ impl MatchOptions {
     /// Sets the precision.
     pub const fn with_precision(mut self, precision: Precision) -> Self {
         self.precision = precision;
+        self
+    }
+
+    /// Sets the number of threads.
+    pub const fn with_threads(mut self, threads: usize) -> Self {
+        self.threads = threads;
         self
     }
 
@@ -143,42 +158,62 @@ impl Matcher {
         Ok(out)
     }
 
-    /// Matches `a` against `b` into `out`, reusing its buffer. Allocates only
-    /// when the feature counts grow beyond earlier calls.
+    /// Matches `a` against `b` into `out`, reusing its buffer. On one thread
+    /// it allocates only when the feature counts grow beyond earlier calls;
+    /// on several, each call also allocates its thread handles.
     ///
     /// # Errors
     /// [`crate::Error::Core`] if the matcher rejects its input (it does not
     /// for features from an [`crate::Extractor`]).
     pub fn match_into(&mut self, a: &Features, b: &Features, out: &mut Matches) -> Result<()> {
-        let (n, m) = (a.len(), b.len());
-        let words = MatchWorkspace::required_len(n, m);
-        if self.words.len() < words {
-            self.words.resize(words, 0);
+        match self.options.precision {
+            Precision::F32 => self.run(a.descriptors(), b.descriptors(), out),
+            Precision::Int8 => self.run(a.descriptors_i8(), b.descriptors_i8(), out),
         }
-        let most = n.min(m);
+    }
+
+    /// Matches raw f32 descriptors (row-major, [`DESCRIPTOR_DIM`] per row,
+    /// unit length), e.g. a stored map against a frame, whatever the
+    /// precision option.
+    ///
+    /// # Errors
+    /// [`crate::Error::Core`] if a length is not a multiple of [`DESCRIPTOR_DIM`].
+    pub fn match_descriptors_f32(&mut self, a: &[f32], b: &[f32], out: &mut Matches) -> Result<()> {
+        self.run(a, b, out)
+    }
+
+    /// Matches raw int8 descriptors (see [`liftfeat_core::quant`]), whatever
+    /// the precision option.
+    ///
+    /// # Errors
+    /// As [`Matcher::match_descriptors_f32`].
+    pub fn match_descriptors_i8(&mut self, a: &[i8], b: &[i8], out: &mut Matches) -> Result<()> {
+        self.run(a, b, out)
+    }
+
+    fn run<E: Element>(&mut self, a: &[E], b: &[E], out: &mut Matches) -> Result<()> {
+        let most = (a.len() / DESCRIPTOR_DIM).min(b.len() / DESCRIPTOR_DIM);
         if out.pairs.len() < most {
             out.pairs.resize(most, Match::default());
         }
         out.len = 0;
-        let mut ws = MatchWorkspace::new(&mut self.words);
         let slots = &mut out.pairs[..most];
-        out.len = match self.options.precision {
-            Precision::F32 => match_f32(
-                a.descriptors(),
-                b.descriptors(),
-                DESCRIPTOR_DIM,
+        let threads = split::threads_for(a.len(), b.len(), self.options.threads);
+        out.len = if threads > 1 {
+            split::run(&mut self.words, a, b, threads, &self.config, slots)?
+        } else {
+            let (n, m) = (a.len() / DESCRIPTOR_DIM, b.len() / DESCRIPTOR_DIM);
+            let words = MatchWorkspace::required_len(n, m);
+            if self.words.len() < words {
+                self.words.resize(words, 0);
+            }
+            E::whole(
+                a,
+                b,
                 &self.config,
-                &mut ws,
+                &mut MatchWorkspace::new(&mut self.words),
                 slots,
-            )?,
-            Precision::Int8 => match_i8(
-                a.descriptors_i8(),
-                b.descriptors_i8(),
-                DESCRIPTOR_DIM,
-                &self.config,
-                &mut ws,
-                slots,
-            )?,
+            )?
         };
         Ok(())
     }

@@ -8,6 +8,9 @@
 //! lowest index, as PyTorch's `argmax` does. NaN similarities never win (nor
 //! does `-inf`), so a row or column of only NaN has no match.
 //!
+//! [`MatchPart`] and [`collect_parts`] split the rows of `a` into ranges
+//! that can be swept on separate threads, with the same result.
+//!
 //! Matches come out ordered by `i` ascending. There are at most
 //! `min(N, M)` of them (each `i` and each `j` is used at most once), so an
 //! `out` of that length always suffices.
@@ -17,6 +20,7 @@ mod kernel_f32;
 mod kernel_i8;
 #[cfg(target_arch = "x86_64")]
 mod madd_x86;
+mod parts;
 mod sweep;
 mod tiled;
 #[cfg(target_arch = "x86_64")]
@@ -25,6 +29,7 @@ mod workspace;
 
 pub use config::{MatchConfig, MIN_COSSIM_OFF, RATIO_OFF};
 pub use kernel_i8::MAX_I8_DIM;
+pub use parts::{collect_parts, MatchPart};
 pub use workspace::{MatchWorkspace, WORDS_PER_COL, WORDS_PER_ROW};
 
 use crate::error::{CapacityError, Error, ShapeError};
@@ -91,6 +96,12 @@ pub fn match_i8(
     ws: &mut MatchWorkspace<'_>,
     out: &mut [Match],
 ) -> Result<usize, Error> {
+    check_i8_dim(dim)?;
+    run::<kernel_i8::I8>(a, b, dim, cfg, ws, out)
+}
+
+/// Refuses int8 dimensions whose `i32` dot products could overflow.
+fn check_i8_dim(dim: usize) -> Result<(), Error> {
     if dim > MAX_I8_DIM {
         return Err(ShapeError {
             what: "int8 descriptor dimension (maximum)",
@@ -99,7 +110,23 @@ pub fn match_i8(
         }
         .into());
     }
-    run::<kernel_i8::I8>(a, b, dim, cfg, ws, out)
+    Ok(())
+}
+
+/// Numbers of descriptors in `a` and `b` (lengths in elements), checked.
+fn counts(a_len: usize, b_len: usize, dim: usize) -> Result<(usize, usize), Error> {
+    if dim == 0 {
+        return Err(ShapeError {
+            what: "descriptor dimension",
+            expected: 1,
+            actual: 0,
+        }
+        .into());
+    }
+    Ok((
+        count("descriptors a (multiple of dim)", a_len, dim)?,
+        count("descriptors b (multiple of dim)", b_len, dim)?,
+    ))
 }
 
 /// Number of descriptors in `data`, checked.
@@ -132,17 +159,8 @@ fn run<K: Kernel>(
     ws: &mut MatchWorkspace<'_>,
     out: &mut [Match],
 ) -> Result<usize, Error> {
-    if dim == 0 {
-        return Err(ShapeError {
-            what: "descriptor dimension",
-            expected: 1,
-            actual: 0,
-        }
-        .into());
-    }
     cfg.validate()?;
-    let n = count("descriptors a (multiple of dim)", a.len(), dim)?;
-    let m = count("descriptors b (multiple of dim)", b.len(), dim)?;
+    let (n, m) = counts(a.len(), b.len(), dim)?;
     if !ws.fits(n, m) {
         return Err(CapacityError {
             what: "match workspace words",
@@ -156,26 +174,52 @@ fn run<K: Kernel>(
     }
     let mut s = ws.split(n, m);
     sweep::sweep::<K>(a, b, dim, &mut s);
-    collect::<K>(&s, cfg, out)
+    let mut found = 0;
+    emit::<K>(&RowBests::of(&s, 0), s.col_idx, cfg, out, &mut found);
+    finish(found, out)
 }
 
-/// Emits the mutual pairs that pass the filters.
-fn collect<K: Kernel>(
-    s: &workspace::Split<'_>,
+/// The per-row results of a sweep over rows `row0..row0 + best.len()`.
+struct RowBests<'s> {
+    best: &'s [u32],
+    idx: &'s [u32],
+    second: &'s [u32],
+    row0: usize,
+}
+
+impl<'s> RowBests<'s> {
+    /// The rows of `s`, the first being row `row0` of `a`.
+    fn of(s: &'s workspace::Split<'_>, row0: usize) -> Self {
+        Self {
+            best: s.row_best,
+            idx: s.row_idx,
+            second: s.row_second,
+            row0,
+        }
+    }
+}
+
+/// Writes the mutual pairs of `rows` that pass the filters to `out` from
+/// slot `found` on, counting past the end of `out`. `col_idx` holds each
+/// column's best row (an index into all of `a`).
+fn emit<K: Kernel>(
+    rows: &RowBests<'_>,
+    col_idx: &[u32],
     cfg: &MatchConfig,
     out: &mut [Match],
-) -> Result<usize, Error> {
+    found: &mut usize,
+) {
     let unit = K::UNIT;
     let floor = cfg.min_cossim * unit;
     let ratio_sq = cfg.ratio * cfg.ratio;
-    let mut found = 0usize;
-    for (i, (&j, (&best, &second))) in s
-        .row_idx
+    for (r, (&j, (&best, &second))) in rows
+        .idx
         .iter()
-        .zip(s.row_best.iter().zip(s.row_second.iter()))
+        .zip(rows.best.iter().zip(rows.second.iter()))
         .enumerate()
     {
-        let Some(&back) = s.col_idx.get(j as usize) else {
+        let i = rows.row0 + r;
+        let Some(&back) = col_idx.get(j as usize) else {
             continue;
         };
         if back as usize != i {
@@ -193,15 +237,19 @@ fn collect<K: Kernel>(
                 continue;
             }
         }
-        if let Some(slot) = out.get_mut(found) {
+        if let Some(slot) = out.get_mut(*found) {
             *slot = Match {
                 i: i as u32,
                 j,
                 similarity: best / unit,
             };
         }
-        found += 1;
+        *found += 1;
     }
+}
+
+/// `found` matches, or the capacity error if `out` could not hold them.
+fn finish(found: usize, out: &[Match]) -> Result<usize, Error> {
     if found > out.len() {
         return Err(CapacityError {
             what: "matches",

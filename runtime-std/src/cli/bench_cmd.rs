@@ -7,8 +7,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use liftfeat::{Features, Image, Matches, PixelFormat};
-use liftfeat_core::matching::{match_f32, match_i8, Match, MatchConfig, MatchWorkspace};
+use liftfeat::{Features, Image, MatchOptions, Matcher, Matches, PixelFormat};
 use liftfeat_core::quant::quantize;
 use serde::Serialize;
 
@@ -49,7 +48,8 @@ pub struct BenchArgs {
     /// texture; `--size` is then ignored.
     #[arg(long, value_name = "PATH")]
     image: Option<PathBuf>,
-    /// Also time f32 and int8 MNN of two synthetic 4096 x 4096 sets (dim 64).
+    /// Also time f32 and int8 MNN of two synthetic 4096 x 4096 sets (dim 64),
+    /// on `--threads` threads and on one.
     #[arg(long)]
     mnn: bool,
     /// Print one JSON object instead of the text summary.
@@ -133,10 +133,14 @@ struct Report {
     extract_ms: f64,
     /// Matching the pair's own features (`--int8` picks the precision).
     matching_ms: f64,
-    /// `--mnn`: MNN of two synthetic 4096-descriptor sets.
+    /// `--mnn`: MNN of two synthetic 4096-descriptor sets, on `threads`.
     mnn_f32_4096_ms: Option<f64>,
     /// `--mnn`: the same, int8.
     mnn_i8_4096_ms: Option<f64>,
+    /// `--mnn`: f32 on one thread, in the same run.
+    mnn_f32_4096_one_thread_ms: Option<f64>,
+    /// `--mnn`: int8 on one thread, in the same run.
+    mnn_i8_4096_one_thread_ms: Option<f64>,
     /// Peak resident memory of this process after its first extract
     /// (Linux `VmHWM`; `None` elsewhere).
     peak_rss_mib: Option<f64>,
@@ -166,32 +170,54 @@ fn unit_vectors(count: usize, dim: usize, mut state: u32) -> Vec<f32> {
     v
 }
 
-/// Median f32 and int8 MNN times (ms) of two synthetic 4096-sets, `iters` runs each.
-fn mnn_bench(iters: usize) -> Result<(f64, f64), CliError> {
+/// Median MNN times (ms) of two synthetic 4096-sets.
+#[derive(Clone, Copy, Debug)]
+struct MnnTimes {
+    /// f32 and int8 on the command's threads.
+    f32: f64,
+    i8: f64,
+    /// The same on one thread, measured alternately in the same run.
+    f32_one_thread: f64,
+    i8_one_thread: f64,
+}
+
+/// Times f32 and int8 MNN on `threads` threads and on one, `iters` runs each.
+fn mnn_bench(iters: usize, threads: usize) -> Result<MnnTimes, CliError> {
     let a = unit_vectors(MNN_COUNT, MNN_DIM, MNN_SEEDS.0);
     let b = unit_vectors(MNN_COUNT, MNN_DIM, MNN_SEEDS.1);
     let (mut qa, mut qb) = (vec![0i8; a.len()], vec![0i8; b.len()]);
     let core = |e: liftfeat_core::Error| CliError::Lib(e.into());
     quantize(&a, &mut qa).map_err(core)?;
     quantize(&b, &mut qb).map_err(core)?;
-    let mut words = vec![0u32; MatchWorkspace::required_len(MNN_COUNT, MNN_COUNT)];
-    let mut out = vec![Match::default(); MNN_COUNT];
-    let cfg = MatchConfig::default();
-    let mut ws = MatchWorkspace::new(&mut words);
-    let (mut tf, mut ti) = (Vec::new(), Vec::new());
+    let mut many = Matcher::new(MatchOptions::new().with_threads(threads))?;
+    let mut one = Matcher::new(MatchOptions::new())?;
+    let mut out = Matches::new();
+    let mut times: [Vec<Duration>; 4] = Default::default();
     for it in 0..iters + WARMUP {
-        let t = Instant::now();
-        match_f32(&a, &b, MNN_DIM, &cfg, &mut ws, &mut out).map_err(core)?;
-        let f = t.elapsed();
-        let t = Instant::now();
-        match_i8(&qa, &qb, MNN_DIM, &cfg, &mut ws, &mut out).map_err(core)?;
-        let i = t.elapsed();
-        if it >= WARMUP {
-            tf.push(f);
-            ti.push(i);
-        }
+        let mut run = |k: usize, m: &mut Matcher, int8: bool| -> Result<(), CliError> {
+            let t = Instant::now();
+            if int8 {
+                m.match_descriptors_i8(&qa, &qb, &mut out)?;
+            } else {
+                m.match_descriptors_f32(&a, &b, &mut out)?;
+            }
+            if it >= WARMUP {
+                times[k].push(t.elapsed());
+            }
+            Ok(())
+        };
+        run(0, &mut many, false)?;
+        run(1, &mut many, true)?;
+        run(2, &mut one, false)?;
+        run(3, &mut one, true)?;
     }
-    Ok((ms(median(&mut tf)), ms(median(&mut ti))))
+    let [f32, i8, f32_one_thread, i8_one_thread] = times.map(|mut t| ms(median(&mut t)));
+    Ok(MnnTimes {
+        f32,
+        i8,
+        f32_one_thread,
+        i8_one_thread,
+    })
 }
 
 /// Runs `liftfeat bench`.
@@ -212,7 +238,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let bytes = c.model_bytes()?;
     let mut ex = c.extractor(&bytes, w, h)?;
     let load = ex.backend().load_timings();
-    let mut m = matcher(args.int8)?;
+    let mut m = matcher(args.int8, c.threads())?;
     let (mut fa, mut fb, mut mm) = (Features::new(), Features::new(), Matches::new());
     let mut stages: [Vec<Duration>; 6] = Default::default();
     let mut peak = None;
@@ -254,7 +280,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     bar.finish_and_clear();
     let [pre, net, dec, samp, total, mat] = stages.map(|mut s| ms(median(&mut s)));
     let mnn = if args.mnn {
-        Some(mnn_bench(args.iters)?)
+        Some(mnn_bench(args.iters, c.threads())?)
     } else {
         None
     };
@@ -274,8 +300,10 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             sampling_ms: samp,
             extract_ms: total,
             matching_ms: mat,
-            mnn_f32_4096_ms: mnn.map(|m| m.0),
-            mnn_i8_4096_ms: mnn.map(|m| m.1),
+            mnn_f32_4096_ms: mnn.map(|m| m.f32),
+            mnn_i8_4096_ms: mnn.map(|m| m.i8),
+            mnn_f32_4096_one_thread_ms: mnn.map(|m| m.f32_one_thread),
+            mnn_i8_4096_one_thread_ms: mnn.map(|m| m.i8_one_thread),
             peak_rss_mib: peak,
         };
         let text = serde_json::to_string(&report)
@@ -283,8 +311,16 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         println!("{text}");
         return Ok(());
     }
-    if let Some((f, i)) = mnn {
-        println!("MNN {MNN_COUNT} x {MNN_COUNT}, dim {MNN_DIM}: f32 {f:.2} ms, int8 {i:.2} ms");
+    if let Some(t) = mnn {
+        println!(
+            "MNN {MNN_COUNT} x {MNN_COUNT}, dim {MNN_DIM}: {} thread(s): f32 {:.2} ms, int8 {:.2} ms | \
+             1 thread: f32 {:.2} ms, int8 {:.2} ms",
+            c.threads(),
+            t.f32,
+            t.i8,
+            t.f32_one_thread,
+            t.i8_one_thread
+        );
     }
     println!(
         "{w}x{h}, {} iterations, {} thread(s){}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \

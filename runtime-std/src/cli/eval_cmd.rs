@@ -169,7 +169,7 @@ fn hpatches(args: &HpatchesArgs) -> Result<(), CliError> {
     }
     let bytes = c.model_bytes()?;
     let mut extractors = Extractors::new(c, &bytes, None);
-    let mut m = matcher(args.report.int8)?;
+    let mut m = matcher(args.report.int8, c.threads())?;
     let robust = RobustConfig::homography();
     let (mut f1, mut fk) = (Features::new(), Features::new());
     let mut acc = HomographyAccuracy::new();
@@ -332,7 +332,7 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
     let bytes = c.model_bytes()?;
     let max_side = args.max_side.map(|s| s as usize);
     let mut extractors = Extractors::new(c, &bytes, max_side);
-    let mut m = matcher(args.report.int8)?;
+    let mut m = matcher(args.report.int8, c.threads())?;
     let robust = RobustConfig::essential();
     let (mut f0, mut f1) = (Features::new(), Features::new());
     let mut errors = Vec::with_capacity(pairs.len());

@@ -52,7 +52,7 @@ pub fn run(args: &MatchArgs) -> Result<(), CliError> {
         None => ex_a.extract_into(&img_b.view(), &mut fb)?,
     };
     let t_match = Instant::now();
-    let matches = matcher(args.int8)?.match_features(&fa, &fb)?;
+    let matches = matcher(args.int8, c.threads())?.match_features(&fa, &fb)?;
     let matching = t_match.elapsed();
 
     let sum = |f: fn(&StageTimings) -> std::time::Duration| ms(f(&ta) + f(&tb));

@@ -177,14 +177,18 @@ impl CommonArgs {
     }
 }
 
-/// A matcher for the `--int8` flag.
-fn matcher(int8: bool) -> Result<Matcher, CliError> {
+/// A matcher for the `--int8` flag, on `threads` threads.
+fn matcher(int8: bool, threads: usize) -> Result<Matcher, CliError> {
     let precision = if int8 {
         Precision::Int8
     } else {
         Precision::F32
     };
-    Ok(Matcher::new(MatchOptions::new().with_precision(precision))?)
+    Ok(Matcher::new(
+        MatchOptions::new()
+            .with_precision(precision)
+            .with_threads(threads),
+    )?)
 }
 
 #[cfg(feature = "embedded-model")]

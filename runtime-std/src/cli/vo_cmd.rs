@@ -178,7 +178,12 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
     let (w, h) = (first.width(), first.height());
     let bytes = c.model_bytes()?;
     let extractor = c.extractor(&bytes, w, h)?;
-    let mut vo = FrameToFrame::new(extractor, matcher(args.int8)?, k, RobustConfig::essential());
+    let mut vo = FrameToFrame::new(
+        extractor,
+        matcher(args.int8, c.threads())?,
+        k,
+        RobustConfig::essential(),
+    );
     // Poses start at the first true pose, so both trajectories share a world.
     let origin = gt.as_ref().map_or(RigidTransform::IDENTITY, |g| g[0]);
     let mut records = Vec::with_capacity(paths.len());

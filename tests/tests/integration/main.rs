@@ -18,6 +18,7 @@ mod eval_trajectory;
 mod extract;
 mod integrity;
 mod limits;
+mod matcher_threads;
 mod model;
 mod parity;
 mod vo;
