@@ -19,47 +19,43 @@ trait Elem: Copy {
     fn sweep(part: &mut MatchPart<'_>, a: &[Self], b: &[Self], dim: usize) -> Result<(), Error>;
 }
 
-impl Elem for f32 {
-    fn whole(a: &[f32], b: &[f32], dim: usize, cfg: &MatchConfig) -> Result<Vec<Match>, Error> {
-        let (n, m) = (a.len() / dim, b.len() / dim);
-        let mut words = vec![0; MatchWorkspace::required_len(n, m)];
-        let mut out = vec![Match::default(); n.min(m)];
-        let k = match_f32(
-            a,
-            b,
-            dim,
-            cfg,
-            &mut MatchWorkspace::new(&mut words),
-            &mut out,
-        )?;
-        out.truncate(k);
-        Ok(out)
-    }
-    fn sweep(part: &mut MatchPart<'_>, a: &[f32], b: &[f32], dim: usize) -> Result<(), Error> {
-        part.sweep_f32(a, b, dim)
-    }
+/// `Elem` for a type, its one-call matcher and its part sweep.
+macro_rules! elem {
+    ($t:ty, $whole:ident, $sweep:ident) => {
+        impl Elem for $t {
+            fn whole(
+                a: &[$t],
+                b: &[$t],
+                dim: usize,
+                cfg: &MatchConfig,
+            ) -> Result<Vec<Match>, Error> {
+                let (n, m) = (a.len() / dim, b.len() / dim);
+                let mut words = vec![0; MatchWorkspace::required_len(n, m)];
+                let mut out = vec![Match::default(); n.min(m)];
+                let k = $whole(
+                    a,
+                    b,
+                    dim,
+                    cfg,
+                    &mut MatchWorkspace::new(&mut words),
+                    &mut out,
+                )?;
+                out.truncate(k);
+                Ok(out)
+            }
+            fn sweep(
+                part: &mut MatchPart<'_>,
+                a: &[$t],
+                b: &[$t],
+                dim: usize,
+            ) -> Result<(), Error> {
+                part.$sweep(a, b, dim)
+            }
+        }
+    };
 }
-
-impl Elem for i8 {
-    fn whole(a: &[i8], b: &[i8], dim: usize, cfg: &MatchConfig) -> Result<Vec<Match>, Error> {
-        let (n, m) = (a.len() / dim, b.len() / dim);
-        let mut words = vec![0; MatchWorkspace::required_len(n, m)];
-        let mut out = vec![Match::default(); n.min(m)];
-        let k = match_i8(
-            a,
-            b,
-            dim,
-            cfg,
-            &mut MatchWorkspace::new(&mut words),
-            &mut out,
-        )?;
-        out.truncate(k);
-        Ok(out)
-    }
-    fn sweep(part: &mut MatchPart<'_>, a: &[i8], b: &[i8], dim: usize) -> Result<(), Error> {
-        part.sweep_i8(a, b, dim)
-    }
-}
+elem!(f32, match_f32, sweep_f32);
+elem!(i8, match_i8, sweep_i8);
 
 /// Matches `a` against `b` in parts of `cuts` rows each (the last part takes the rest).
 fn split<E: Elem>(

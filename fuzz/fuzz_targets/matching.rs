@@ -3,13 +3,18 @@
 //!
 //! Checks: no panic; on success the matches are ordered by `i`, use each `i`
 //! and `j` once, lie in range and pass the filters; for int8 without
-//! filters (exact integer arithmetic) they equal a brute-force MNN.
+//! filters (exact integer arithmetic) they equal a brute-force MNN; the
+//! same match cut into two row parts (`MatchPart`, `collect_parts`) gives
+//! exactly the one-call matches.
 #![no_main]
 
 use arbitrary::{Result, Unstructured};
 use libfuzzer_sys::fuzz_target;
-use liftfeat_core::matching::{match_f32, match_i8, Match, MatchConfig, MatchWorkspace};
+use liftfeat_core::matching::{
+    collect_parts, match_f32, match_i8, Match, MatchConfig, MatchPart, MatchWorkspace,
+};
 use liftfeat_core::quant::QUANT_SCALE;
+use liftfeat_core::Error;
 use liftfeat_core::DESCRIPTOR_DIM;
 
 /// Largest set size drawn.
@@ -83,6 +88,31 @@ fn brute_i8(a: &[i8], b: &[i8], dim: usize) -> Vec<(u32, u32)> {
         .collect()
 }
 
+/// Matches `a` against `b` in two row parts cut after row `cut`.
+fn in_parts<T: Copy>(
+    a: &[T],
+    b: &[T],
+    dim: usize,
+    cut: usize,
+    cfg: &MatchConfig,
+    sweep: impl Fn(&mut MatchPart<'_>, &[T], &[T], usize) -> core::result::Result<(), Error>,
+) -> Vec<Match> {
+    let (n, m) = (a.len() / dim, b.len() / dim);
+    let (top, bottom) = a.split_at(cut.min(n) * dim);
+    let mut w0 = vec![0u32; MatchWorkspace::required_len(top.len() / dim, m)];
+    let mut w1 = vec![0u32; MatchWorkspace::required_len(bottom.len() / dim, m)];
+    let mut parts = [
+        MatchPart::new(MatchWorkspace::new(&mut w0)),
+        MatchPart::new(MatchWorkspace::new(&mut w1)),
+    ];
+    sweep(&mut parts[0], top, b, dim).expect("valid top part");
+    sweep(&mut parts[1], bottom, b, dim).expect("valid bottom part");
+    let mut out = vec![Match::default(); n.min(m)];
+    let k = collect_parts(&mut parts, cfg, &mut out).expect("parts collect");
+    out.truncate(k);
+    out
+}
+
 fn run(u: &mut Unstructured<'_>) -> Result<()> {
     let dim = u.int_in_range(0..=MAX_DIM)?;
     let (n, m) = (u.int_in_range(0..=MAX_SET)?, u.int_in_range(0..=MAX_SET)?);
@@ -99,12 +129,18 @@ fn run(u: &mut Unstructured<'_>) -> Result<()> {
         let b: Vec<f32> = (0..lb).map(|_| float(u)).collect::<Result<_>>()?;
         if let Ok(k) = match_f32(&a, &b, dim, &cfg, &mut ws, &mut out) {
             check(&out[..k], n, m, &cfg);
+            let cut = u.int_in_range(0..=n)?;
+            let parts = in_parts(&a, &b, dim, cut, &cfg, |p, x, y, d| p.sweep_f32(x, y, d));
+            assert_eq!(parts, &out[..k], "f32 parts cut at {cut}");
         }
     } else {
         let a: Vec<i8> = (0..la).map(|_| u.arbitrary()).collect::<Result<_>>()?;
         let b: Vec<i8> = (0..lb).map(|_| u.arbitrary()).collect::<Result<_>>()?;
         if let Ok(k) = match_i8(&a, &b, dim, &cfg, &mut ws, &mut out) {
             check(&out[..k], n, m, &cfg);
+            let cut = u.int_in_range(0..=n)?;
+            let parts = in_parts(&a, &b, dim, cut, &cfg, |p, x, y, d| p.sweep_i8(x, y, d));
+            assert_eq!(parts, &out[..k], "int8 parts cut at {cut}");
             if !cfg.min_cossim_on() && !cfg.ratio_on() {
                 let got: Vec<(u32, u32)> = out[..k].iter().map(|p| (p.i, p.j)).collect();
                 assert_eq!(got, brute_i8(&a, &b, dim), "dim {dim}, {n} x {m}");

@@ -180,13 +180,8 @@ fn merge<K: Kernel>(
     let base = &mut head[b0];
     let base_rows = base.rows();
     let s0 = base.ws.split(base_rows, cols);
-    let mut row0 = base_rows;
-    for part in tail.iter_mut() {
-        let rows = part.rows();
-        if rows == 0 {
-            continue;
-        }
-        let sp = part.ws.split(rows, cols);
+    for (row0, part) in offsets(tail, base_rows) {
+        let sp = part.ws.split(part.rows(), cols);
         for (((best, idx), &pb), &pi) in s0
             .col_best
             .iter_mut()
@@ -199,19 +194,28 @@ fn merge<K: Kernel>(
                 *idx = pi.saturating_add(row0 as u32);
             }
         }
-        row0 += rows;
     }
     let mut found = 0;
     emit::<K>(&RowBests::of(&s0, 0), s0.col_idx, cfg, out, &mut found);
-    let mut row0 = base_rows;
-    for part in tail.iter_mut() {
-        let rows = part.rows();
-        if rows == 0 {
-            continue;
-        }
-        let sp = part.ws.split(rows, cols);
+    for (row0, part) in offsets(tail, base_rows) {
+        let sp = part.ws.split(part.rows(), cols);
         emit::<K>(&RowBests::of(&sp, row0), s0.col_idx, cfg, out, &mut found);
-        row0 += rows;
     }
     finish(found, out)
+}
+
+/// The non-empty parts of `parts`, each with the index in `a` of its first
+/// row, counting from `row0`.
+fn offsets<'p, 'w>(
+    parts: &'p mut [MatchPart<'w>],
+    row0: usize,
+) -> impl Iterator<Item = (usize, &'p mut MatchPart<'w>)> {
+    parts
+        .iter_mut()
+        .filter(|p| p.rows() > 0)
+        .scan(row0, |next, p| {
+            let first = *next;
+            *next += p.rows();
+            Some((first, p))
+        })
 }
