@@ -28,35 +28,27 @@ pub(super) trait Element: Copy + Sync {
     fn sweep(part: &mut MatchPart<'_>, a: &[Self], b: &[Self]) -> Result<()>;
 }
 
-impl Element for f32 {
-    fn whole(
-        a: &[f32],
-        b: &[f32],
-        cfg: &MatchConfig,
-        ws: &mut MatchWorkspace<'_>,
-        out: &mut [Match],
-    ) -> Result<usize> {
-        Ok(match_f32(a, b, DESCRIPTOR_DIM, cfg, ws, out)?)
-    }
-    fn sweep(part: &mut MatchPart<'_>, a: &[f32], b: &[f32]) -> Result<()> {
-        Ok(part.sweep_f32(a, b, DESCRIPTOR_DIM)?)
-    }
+/// [`Element`] for a component type, its one-call matcher and its part sweep.
+macro_rules! element {
+    ($t:ty, $whole:ident, $sweep:ident) => {
+        impl Element for $t {
+            fn whole(
+                a: &[$t],
+                b: &[$t],
+                cfg: &MatchConfig,
+                ws: &mut MatchWorkspace<'_>,
+                out: &mut [Match],
+            ) -> Result<usize> {
+                Ok($whole(a, b, DESCRIPTOR_DIM, cfg, ws, out)?)
+            }
+            fn sweep(part: &mut MatchPart<'_>, a: &[$t], b: &[$t]) -> Result<()> {
+                Ok(part.$sweep(a, b, DESCRIPTOR_DIM)?)
+            }
+        }
+    };
 }
-
-impl Element for i8 {
-    fn whole(
-        a: &[i8],
-        b: &[i8],
-        cfg: &MatchConfig,
-        ws: &mut MatchWorkspace<'_>,
-        out: &mut [Match],
-    ) -> Result<usize> {
-        Ok(match_i8(a, b, DESCRIPTOR_DIM, cfg, ws, out)?)
-    }
-    fn sweep(part: &mut MatchPart<'_>, a: &[i8], b: &[i8]) -> Result<()> {
-        Ok(part.sweep_i8(a, b, DESCRIPTOR_DIM)?)
-    }
-}
+element!(f32, match_f32, sweep_f32);
+element!(i8, match_i8, sweep_i8);
 
 /// Threads worth using for `a_len` components of `a` with `threads`
 /// allowed: 1 when the rows are few or the length is not whole rows (the
