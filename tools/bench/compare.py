@@ -16,6 +16,10 @@ machine load hits all of them alike):
   MNN 4096 x 4096 f32 / int8 on synthetic descriptors), built in release
   beforehand (``cargo build --release -p liftfeat``).
 
+``--tract-knob KEY=VALUE`` (repeatable) adds our runtime once more per
+graph with that tract setting in its environment, e.g. ``TRACT_AMX_BF16=1``
+(tract's opt-in AMX bf16 kernels for f32 matmul), in the same rounds.
+
 The binary also reports its peak memory (``VmHWM``, max RSS) right after
 its first extract of the image, model loaded. Ratios are medians over rounds of
 (ours / reference) per round. The image is centre-cropped and resized to
@@ -125,11 +129,32 @@ class PythonEngines:
         return out
 
 
-def liftfeat_bench(args, model, png, runs):
-    """One ``liftfeat bench --json`` run: its report dict."""
+def liftfeat_bench(args, model, png, runs, env=None):
+    """One ``liftfeat bench --json`` run (``env`` added): its report dict."""
     cmd = [args.binary, "bench", "--json", "--mnn", "--image", png, "--model", model,
            "--threads", args.threads, "--iters", runs, "--top-k", "0"]
-    return json.loads(stats.run_checked(cmd))
+    return json.loads(stats.run_checked(cmd, env))
+
+
+def parse_knob(text):
+    """'TRACT_X=1' -> ('TRACT_X', '1')."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.startswith("TRACT_"):
+        raise argparse.ArgumentTypeError(f"expected TRACT_NAME=VALUE, got {text}")
+    return key, value
+
+
+def our_variants(args):
+    """{label: (graph, env)}: each graph plain and with each ``--tract-knob``."""
+    graphs = {"liftfeat fp32": args.onnx}
+    if args.int8 is not None:
+        graphs["liftfeat int8"] = args.int8
+    out = {}
+    for label, graph in graphs.items():
+        out[label] = (graph, None)
+        for key, value in args.tract_knob:
+            out[f"{label} {key}={value}"] = (graph, {key: value})
+    return out
 
 
 def int8_fits(path, width, height):
@@ -149,9 +174,7 @@ def measure(args):
         if args.int8 is not None and not int8_fits(args.int8, width, height):
             print(f"note: {args.int8} is not {height}x{width}; int8 rows skipped", file=sys.stderr)
             args.int8 = None
-        ours_models = {"liftfeat fp32": args.onnx}
-        if args.int8 is not None:
-            ours_models["liftfeat int8"] = args.int8
+        ours_models = our_variants(args)
         py = PythonEngines(args, rgb)
         py.round(WARMUP)
         per_round = {"python": {}, "ours": {}}
@@ -159,8 +182,8 @@ def measure(args):
         for r in range(args.rounds):
             for name, samples in py.round(args.runs).items():
                 per_round["python"].setdefault(name, []).append(stats.median_ms(samples))
-            for name, model in ours_models.items():
-                per_round["ours"].setdefault(name, []).append(liftfeat_bench(args, model, png, args.runs))
+            for name, (model, env) in ours_models.items():
+                per_round["ours"].setdefault(name, []).append(liftfeat_bench(args, model, png, args.runs, env))
             print(f"round {r + 1}/{args.rounds} done (load {stats.load_average()})", file=sys.stderr)
         load_after = stats.load_average()
     return per_round, (load_before, load_after)
@@ -229,6 +252,8 @@ def main(argv=None) -> int:
     parser.add_argument("--onnx", type=pathlib.Path, default=DEFAULT_ONNX, help="fp32 graph (ours and onnxruntime)")
     parser.add_argument("--int8", type=pathlib.Path, default=DEFAULT_INT8, help="int8 graph; 'none' to skip")
     parser.add_argument("--binary", type=pathlib.Path, default=DEFAULT_BINARY, help="release liftfeat binary")
+    parser.add_argument("--tract-knob", type=parse_knob, action="append", default=[],
+                        metavar="TRACT_NAME=VALUE", help="also run ours with this tract setting (repeatable)")
     parser.add_argument("--json-out", type=pathlib.Path, help="also write every measurement here")
     args = parser.parse_args(argv)
     if str(args.int8).lower() == "none":

@@ -36,14 +36,16 @@ def cpu_name():
     return "unknown"
 
 
-def run_checked(cmd):
-    """Run ``cmd`` and return its stdout; RuntimeError with its stderr if it fails.
+def run_checked(cmd, env=None):
+    """Run ``cmd`` (with ``env`` added to the environment) and return its
+    stdout; RuntimeError with its stderr if it fails.
 
     (Peak memory is not taken from ``wait4`` here: on Linux a child's
     ``ru_maxrss`` starts from the forking parent's resident set, which for a
     process holding PyTorch is hundreds of MiB. The binary reports its own.)
     """
-    proc = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, check=False)
+    full_env = None if not env else {**os.environ, **env}
+    proc = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, check=False, env=full_env)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(map(str, cmd))} failed ({proc.returncode}): {proc.stderr.strip()}")
     return proc.stdout

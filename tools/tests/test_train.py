@@ -219,3 +219,12 @@ def test_stereo_match_precision():
     assert match_precision(p1, p2, disp_map=disp) == pytest.approx(1 / 3)
     disp[50, 100] = np.nan
     assert match_precision(p1, p2, disp_map=disp) == pytest.approx(0.0)
+
+
+def test_bf16_autocast_only_where_the_cpu_has_native_bf16():
+    from tools.train.train import cpu_has_fast_bf16
+
+    assert cpu_has_fast_bf16("processor\t: 0\nflags\t\t: fpu sse2 avx2 avx512f amx_bf16 amx_tile\n")
+    assert cpu_has_fast_bf16("flags\t: avx2 avx512f avx512_bf16\n")
+    assert not cpu_has_fast_bf16("model name\t: AMD EPYC\nflags\t\t: fpu sse2 avx avx2 fma\n")
+    assert not cpu_has_fast_bf16("")

@@ -44,6 +44,8 @@ HELDOUT_CROP = 256
 SEED_STRIDE = 1_000_003
 #: Gradient clipping norm (MODEL.md section 6).
 GRAD_CLIP = 1.0
+#: /proc/cpuinfo flags of native bf16 arithmetic, where bf16 autocast pays off.
+BF16_CPU_FLAGS = ("amx_bf16", "avx512_bf16")
 
 
 @dataclass(frozen=True)
@@ -90,7 +92,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--batch", type=int, default=8, help="pairs per step")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--fp32", action="store_true",
-                   help="train in float32 (default: bfloat16 autocast, ~5x faster on AMX CPUs)")
+                   help="train in float32 (default: bfloat16 autocast where the CPU has native bf16 "
+                        "(AMX or AVX-512 BF16), about 5x faster there; float32 elsewhere, where "
+                        "bf16 autocast was measured 9x slower)")
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--lr-decay-steps", type=int, default=4000, help="halve lr every N steps")
     p.add_argument("--seed", type=int, default=0)
@@ -184,9 +188,27 @@ def teacher_fn(teacher: XFeatTeacher):
     return fn
 
 
+def cpu_has_fast_bf16(cpuinfo: str | None = None) -> bool:
+    """Whether the CPU multiplies bf16 natively (AMX-BF16 or AVX-512 BF16).
+
+    On an AVX2-only CPU (an AMD EPYC here) PyTorch runs bf16 convolutions
+    through its generic GEMM: one 24-channel conv step took 2.2 s under
+    autocast against 0.26 s in float32.
+    """
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return False
+    flags = next((line.split(":", 1)[1].split() for line in cpuinfo.splitlines()
+                  if line.startswith("flags")), [])
+    return any(f in flags for f in BF16_CPU_FLAGS)
+
+
 def main(argv=None) -> None:
     """Entry point."""
     args = parse_args(argv)
+    bf16 = not args.fp32 and cpu_has_fast_bf16()
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(1)
     torch.manual_seed(args.seed)
@@ -222,7 +244,7 @@ def main(argv=None) -> None:
         t_acc = heldout_accuracy(teacher_fn(teacher), held)
         log({"step": 0, "event": "start", "train_photos": photos.train_names,
              "heldout_photos": photos.heldout_names, "teacher_heldout_acc": t_acc["raw"],
-             "args": {k: str(v) for k, v in vars(args).items()}})
+             "bf16_autocast": bf16, "args": {k: str(v) for k, v in vars(args).items()}})
     t0 = time.time()
     start = step
     bar = tqdm(total=args.steps, initial=step, mininterval=30, dynamic_ncols=False)
@@ -235,7 +257,7 @@ def main(argv=None) -> None:
         if args.rendered_pairs or depth_count:
             batch = append(batch, normal_pairs(args.seed, step, args.crop, textures, args.rendered_pairs,
                                                depth_items, depth_count))
-        total, parts = batch_losses(model, teacher, batch, gen, weights, not args.fp32, args.label_threshold)
+        total, parts = batch_losses(model, teacher, batch, gen, weights, bf16, args.label_threshold)
         opt.zero_grad(set_to_none=True)
         total.backward()
         gnorm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), GRAD_CLIP))
