@@ -130,11 +130,16 @@ impl Kernel for I8 {
         acc
     }
 
-    /// AVX-512 VNNI where the CPU has it (see [`super::vnni_x86`]),
+    /// AVX-512 VNNI where the CPU has it (see [`super::vnni_x86`]), then
+    /// AVX2 where the build targets less (see [`super::avx2_x86`]),
     /// otherwise this kernel's own tile.
     fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
         #[cfg(target_arch = "x86_64")]
         if super::vnni_x86::try_sweep(a, b, dim, ws) {
+            return;
+        }
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+        if super::avx2_x86::try_sweep(a, b, dim, ws) {
             return;
         }
         tiled::sweep::<Self, ROW_TILE, COL_TILE>(a, b, dim, ws);

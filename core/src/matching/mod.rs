@@ -15,6 +15,8 @@
 //! `min(N, M)` of them (each `i` and each `j` is used at most once), so an
 //! `out` of that length always suffices.
 
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+mod avx2_x86;
 mod config;
 mod kernel_f32;
 mod kernel_i8;

@@ -8,7 +8,7 @@ use liftfeat::{
     EmptyReason, ExtractConfig, Extractor, Features, Image, ImageView, Model, ModelConfig,
     ResizeMode, DEFAULT_MAX_PIXELS, DESCRIPTOR_DIM, MIN_IMAGE_SIDE,
 };
-use liftfeat_tests::Fixture;
+use liftfeat_tests::{slow_tests, Fixture};
 
 /// Keypoints kept in the top-k tests.
 const TOP_K: usize = 64;
@@ -166,6 +166,12 @@ fn extreme_aspect_ratios_fit_or_pad_without_tract_errors() {
 
 #[test]
 fn extreme_aspect_ratios_run_at_full_size_on_the_shipped_model() {
+    // Two networks of 32k pixels each: about two minutes under qemu, so
+    // there only with LIFTFEAT_SLOW_TESTS=1 (the Fit and Pad paths of these
+    // shapes, in the test above, stay on).
+    if !slow_tests("extreme_aspect_ratios_run_at_full_size_on_the_shipped_model") {
+        return;
+    }
     for (w, h) in [(4096, 8), (8, 2048)] {
         let mut ex = shipped_extractor(w, h, ExtractConfig::new().with_top_k(Some(TOP_K)));
         let px = noise(w * h, 4);

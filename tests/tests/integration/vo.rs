@@ -15,6 +15,7 @@ use liftfeat::vo::FrameToFrame;
 use liftfeat::{
     ExtractConfig, Extractor, Image, MatchOptions, Matcher, Model, ModelConfig, DEFAULT_MAX_PIXELS,
 };
+use liftfeat_tests::slow_tests;
 
 /// Keypoints per frame: enough for about 500 matches per step here, and
 /// fewer than the CLI's 4096 so that matching stays quick in a debug build.
@@ -64,6 +65,11 @@ fn intrinsics(dir: &Path) -> Intrinsics {
 
 #[test]
 fn frame_to_frame_vo_recovers_the_rendered_motion() {
+    // The VO code is the same on every target; the network's outputs on
+    // aarch64 are covered by the parity tests, which stay on under qemu.
+    if !slow_tests("frame_to_frame_vo_recovers_the_rendered_motion") {
+        return;
+    }
     let dir = sequence();
     let paths = frames(&dir);
     let gt = read_kitti_poses(&dir.join("poses.txt")).unwrap();

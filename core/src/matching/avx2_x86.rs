@@ -1,0 +1,199 @@
+//! The int8 `pmaddwd` register tile with 256-bit AVX2 vectors, chosen at run
+//! time (CPUID, with `std`) when the build itself targets less than AVX2.
+//!
+//! A default `x86_64` build only assumes SSE2, so [`super::madd_x86`]
+//! compiles its 128-bit tile; most x86 CPUs without AVX-512 VNNI (laptops,
+//! AMD Zen 2/3 servers) have AVX2, which doubles the lanes per
+//! multiply-add. Builds with `-C target-feature=+avx2` (or a `target-cpu`
+//! that has it) do not compile this module: the tile there is AVX2 already.
+//!
+//! As in [`super::vnni_x86`], the whole tiled sweep is compiled inside one
+//! `#[target_feature]` entry point ([`sweep`]), and the kernel type [`Avx2`]
+//! is private to this module, which is the soundness argument of every
+//! intrinsic call below. Scores are the same exact `i32` dot products as
+//! [`I8`]'s: only the tile differs.
+#![allow(unsafe_code)]
+
+use core::arch::x86_64::{
+    __m256i, _mm256_add_epi32, _mm256_loadu_si256, _mm256_madd_epi16, _mm256_set1_epi32,
+    _mm256_setzero_si256, _mm256_storeu_si256,
+};
+
+use super::kernel_i8::I8;
+use super::sweep::Kernel;
+use super::tiled::{self, RowWords, MAX_COL_TILE, PANEL_GROUPS};
+use super::workspace::Split;
+
+/// 32-bit lanes per 256-bit vector.
+const LANES: usize = 8;
+/// Vectors per tile row.
+const NV: usize = 2;
+/// Rows per register tile (`ROW_TILE x NV` accumulators of 16 registers).
+const ROW_TILE: usize = 4;
+/// Columns per register tile.
+const COL_TILE: usize = NV * LANES;
+const _: () = assert!(COL_TILE <= MAX_COL_TILE);
+
+/// Whether this CPU runs [`sweep`]: AVX2, detected once by `std` (cached by
+/// its CPUID probe). Without `std` there is no probe and the build's own
+/// (pre-AVX2) tile is used.
+fn available() -> bool {
+    #[cfg(feature = "std")]
+    {
+        std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        false
+    }
+}
+
+/// Runs the AVX2 tiled sweep if this CPU has AVX2 and `dim` fits a panel;
+/// returns whether it ran (the caller then falls back on its own tile).
+pub(super) fn try_sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) -> bool {
+    if !available() || !tiled::fits::<Avx2>(dim) {
+        return false;
+    }
+    // SAFETY: `available` has checked that the CPU executes AVX2
+    // instructions, the feature `sweep` is compiled for.
+    unsafe { sweep(a, b, dim, ws) };
+    true
+}
+
+/// The tiled sweep compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[target_feature(enable = "avx2")]
+unsafe fn sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
+    tiled::sweep::<Avx2, ROW_TILE, COL_TILE>(a, b, dim, ws);
+}
+
+/// [`I8`] with a 256-bit tile.
+struct Avx2;
+
+impl Kernel for Avx2 {
+    type Elem = i8;
+    type Score = i32;
+    const WORST: i32 = I8::WORST;
+    const UNIT: f32 = I8::UNIT;
+    const BLOCK_BYTES: usize = I8::BLOCK_BYTES;
+    const K_PER_WORD: usize = I8::K_PER_WORD;
+
+    #[inline(always)]
+    fn to_word(s: i32) -> u32 {
+        I8::to_word(s)
+    }
+
+    #[inline(always)]
+    fn from_word(w: u32) -> i32 {
+        I8::from_word(w)
+    }
+
+    #[inline(always)]
+    fn score_f32(s: i32) -> f32 {
+        I8::score_f32(s)
+    }
+
+    #[inline(always)]
+    fn dot_fixed<const D: usize>(a: &[i8; D], b: &[i8; D]) -> i32 {
+        I8::dot_fixed(a, b)
+    }
+
+    #[inline(always)]
+    fn dot(a: &[i8], b: &[i8]) -> i32 {
+        I8::dot(a, b)
+    }
+
+    #[inline(always)]
+    fn pack(col: &[i8], g: usize) -> u32 {
+        I8::pack(col, g)
+    }
+
+    #[inline(always)]
+    fn pack_row(row: &[i8], groups: usize, out: &mut RowWords) {
+        I8::pack_row(row, groups, out)
+    }
+
+    /// One `vpmaddwd` + `vpaddd` per row, panel vector and word group; any
+    /// other tile shape goes to [`I8`]'s portable tile.
+    #[inline(always)]
+    fn tile<const R: usize, const C: usize>(
+        a: &[RowWords; R],
+        groups: usize,
+        panel: &[u32],
+    ) -> [[i32; C]; R] {
+        if C != COL_TILE {
+            return I8::tile::<R, C>(a, groups, panel);
+        }
+        let mut acc = [[zero(); NV]; R];
+        for (k, bk) in (0..PANEL_GROUPS).zip(panel.chunks_exact(C)).take(groups) {
+            let mut bv = [zero(); NV];
+            for (v, w) in bv.iter_mut().zip(bk.chunks_exact(LANES)) {
+                if let Ok(w) = <&[u32; LANES]>::try_from(w) {
+                    *v = load(w);
+                }
+            }
+            for (acc_r, row) in acc.iter_mut().zip(a.iter()) {
+                let x = splat(row[k]);
+                for (o, &v) in acc_r.iter_mut().zip(bv.iter()) {
+                    *o = madd(*o, x, v);
+                }
+            }
+        }
+        let mut out = [[0i32; C]; R];
+        for (out_r, acc_r) in out.iter_mut().zip(acc.iter()) {
+            for (o, &v) in out_r.chunks_exact_mut(LANES).zip(acc_r.iter()) {
+                if let Ok(o) = <&mut [i32; LANES]>::try_from(o) {
+                    store(v, o);
+                }
+            }
+        }
+        out
+    }
+
+    /// Only through the checked entry point; never compiled without it.
+    fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
+        if !try_sweep(a, b, dim, ws) {
+            I8::sweep_tiled(a, b, dim, ws);
+        }
+    }
+}
+
+/// The zero vector.
+#[inline(always)]
+fn zero() -> __m256i {
+    // SAFETY: only reached from `sweep`, compiled for AVX2, which the caller
+    // of `sweep` has checked (the `Avx2` kernel is private to it).
+    unsafe { _mm256_setzero_si256() }
+}
+
+/// `w` in every lane.
+#[inline(always)]
+fn splat(w: u32) -> __m256i {
+    // SAFETY: only reached from `sweep` (AVX2 checked).
+    unsafe { _mm256_set1_epi32(w as i32) }
+}
+
+/// Eight words from memory.
+#[inline(always)]
+fn load(x: &[u32; LANES]) -> __m256i {
+    // SAFETY: `x` is 32 readable bytes and the load has no alignment
+    // requirement; only reached from `sweep` (AVX2 checked).
+    unsafe { _mm256_loadu_si256(x.as_ptr().cast()) }
+}
+
+/// `acc + a0 * b0 + a1 * b1` per lane, on the `i16` halves of each word.
+#[inline(always)]
+fn madd(acc: __m256i, a: __m256i, b: __m256i) -> __m256i {
+    // SAFETY: only reached from `sweep` (AVX2 checked).
+    unsafe { _mm256_add_epi32(acc, _mm256_madd_epi16(a, b)) }
+}
+
+/// Eight lanes to memory.
+#[inline(always)]
+fn store(v: __m256i, out: &mut [i32; LANES]) {
+    // SAFETY: `out` is 32 writable bytes and the store has no alignment
+    // requirement; only reached from `sweep` (AVX2 checked).
+    unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), v) }
+}
