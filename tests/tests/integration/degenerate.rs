@@ -166,7 +166,7 @@ fn extreme_aspect_ratios_fit_or_pad_without_tract_errors() {
 
 #[test]
 fn extreme_aspect_ratios_run_at_full_size_on_the_shipped_model() {
-    // Two networks of 32k pixels each: about two minutes under qemu, so
+    // Networks on 32k and 16k pixels: about two minutes under qemu, so
     // there only with LIFTFEAT_SLOW_TESTS=1 (the Fit and Pad paths of these
     // shapes, in the test above, stay on).
     if !slow_tests("extreme_aspect_ratios_run_at_full_size_on_the_shipped_model") {
