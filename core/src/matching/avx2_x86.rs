@@ -20,8 +20,9 @@ use core::arch::x86_64::{
 };
 
 use super::kernel_i8::I8;
+use super::lanes_x86::{self, Lanes};
 use super::sweep::Kernel;
-use super::tiled::{self, RowWords, MAX_COL_TILE, PANEL_GROUPS};
+use super::tiled::{self, RowWords, MAX_COL_TILE};
 use super::workspace::Split;
 
 /// 32-bit lanes per 256-bit vector.
@@ -126,30 +127,7 @@ impl Kernel for Avx2 {
         if C != COL_TILE {
             return I8::tile::<R, C>(a, groups, panel);
         }
-        let mut acc = [[zero(); NV]; R];
-        for (k, bk) in (0..PANEL_GROUPS).zip(panel.chunks_exact(C)).take(groups) {
-            let mut bv = [zero(); NV];
-            for (v, w) in bv.iter_mut().zip(bk.chunks_exact(LANES)) {
-                if let Ok(w) = <&[u32; LANES]>::try_from(w) {
-                    *v = load(w);
-                }
-            }
-            for (acc_r, row) in acc.iter_mut().zip(a.iter()) {
-                let x = splat(row[k]);
-                for (o, &v) in acc_r.iter_mut().zip(bv.iter()) {
-                    *o = madd(*o, x, v);
-                }
-            }
-        }
-        let mut out = [[0i32; C]; R];
-        for (out_r, acc_r) in out.iter_mut().zip(acc.iter()) {
-            for (o, &v) in out_r.chunks_exact_mut(LANES).zip(acc_r.iter()) {
-                if let Ok(o) = <&mut [i32; LANES]>::try_from(o) {
-                    store(v, o);
-                }
-            }
-        }
-        out
+        lanes_x86::tile::<Ymm, NV, R, C>(a, groups, panel, None)
     }
 
     /// Only through the checked entry point; never compiled without it.
@@ -160,40 +138,50 @@ impl Kernel for Avx2 {
     }
 }
 
-/// The zero vector.
-#[inline(always)]
-fn zero() -> __m256i {
-    // SAFETY: only reached from `sweep`, compiled for AVX2, which the caller
-    // of `sweep` has checked (the `Avx2` kernel is private to it).
-    unsafe { _mm256_setzero_si256() }
-}
+/// A 256-bit vector of eight `i32` lanes.
+#[derive(Clone, Copy)]
+struct Ymm(__m256i);
 
-/// `w` in every lane.
-#[inline(always)]
-fn splat(w: u32) -> __m256i {
-    // SAFETY: only reached from `sweep` (AVX2 checked).
-    unsafe { _mm256_set1_epi32(w as i32) }
-}
+impl Lanes for Ymm {
+    const W: usize = LANES;
 
-/// Eight words from memory.
-#[inline(always)]
-fn load(x: &[u32; LANES]) -> __m256i {
-    // SAFETY: `x` is 32 readable bytes and the load has no alignment
-    // requirement; only reached from `sweep` (AVX2 checked).
-    unsafe { _mm256_loadu_si256(x.as_ptr().cast()) }
-}
+    #[inline(always)]
+    fn zero() -> Self {
+        // SAFETY: only reached from `sweep`, compiled for AVX2, which the
+        // caller of `sweep` has checked (the `Avx2` kernel is private to it).
+        Ymm(unsafe { _mm256_setzero_si256() })
+    }
 
-/// `acc + a0 * b0 + a1 * b1` per lane, on the `i16` halves of each word.
-#[inline(always)]
-fn madd(acc: __m256i, a: __m256i, b: __m256i) -> __m256i {
-    // SAFETY: only reached from `sweep` (AVX2 checked).
-    unsafe { _mm256_add_epi32(acc, _mm256_madd_epi16(a, b)) }
-}
+    #[inline(always)]
+    fn splat(w: u32) -> Self {
+        // SAFETY: only reached from `sweep` (AVX2 checked).
+        Ymm(unsafe { _mm256_set1_epi32(w as i32) })
+    }
 
-/// Eight lanes to memory.
-#[inline(always)]
-fn store(v: __m256i, out: &mut [i32; LANES]) {
-    // SAFETY: `out` is 32 writable bytes and the store has no alignment
-    // requirement; only reached from `sweep` (AVX2 checked).
-    unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), v) }
+    #[inline(always)]
+    fn load(x: &[u32]) -> Self {
+        let Ok(x) = <&[u32; LANES]>::try_from(x) else {
+            return Self::zero();
+        };
+        // SAFETY: `x` is 32 readable bytes and the load has no alignment
+        // requirement; only reached from `sweep` (AVX2 checked).
+        Ymm(unsafe { _mm256_loadu_si256(x.as_ptr().cast()) })
+    }
+
+    /// `self + a0 * b0 + a1 * b1` per lane, on the `i16` halves of each word.
+    #[inline(always)]
+    fn mac(self, a: Self, b: Self) -> Self {
+        // SAFETY: only reached from `sweep` (AVX2 checked).
+        Ymm(unsafe { _mm256_add_epi32(self.0, _mm256_madd_epi16(a.0, b.0)) })
+    }
+
+    #[inline(always)]
+    fn store(self, out: &mut [i32]) {
+        let Ok(out) = <&mut [i32; LANES]>::try_from(out) else {
+            return;
+        };
+        // SAFETY: `out` is 32 writable bytes and the store has no alignment
+        // requirement; only reached from `sweep` (AVX2 checked).
+        unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), self.0) }
+    }
 }

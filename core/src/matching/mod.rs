@@ -21,6 +21,8 @@ mod config;
 mod kernel_f32;
 mod kernel_i8;
 #[cfg(target_arch = "x86_64")]
+mod lanes_x86;
+#[cfg(target_arch = "x86_64")]
 mod madd_x86;
 mod parts;
 mod sweep;

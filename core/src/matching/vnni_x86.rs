@@ -21,8 +21,9 @@ use core::arch::x86_64::{
 };
 
 use super::kernel_i8::I8;
+use super::lanes_x86::{self, Lanes};
 use super::sweep::Kernel;
-use super::tiled::{self, RowWords, MAX_COL_TILE, PANEL_GROUPS};
+use super::tiled::{self, RowWords, MAX_COL_TILE};
 use super::workspace::Split;
 
 /// Added to every component of `a` to make it unsigned.
@@ -180,36 +181,7 @@ impl Kernel for Vnni {
         if C != COL_TILE || start.len() != C {
             return portable::<R, C>(a, data, panel, start);
         }
-        let mut init = [zero(); NV];
-        for (v, w) in init.iter_mut().zip(start.chunks_exact(LANES)) {
-            if let Ok(w) = <&[u32; LANES]>::try_from(w) {
-                *v = load(w);
-            }
-        }
-        let mut acc = [init; R];
-        for (k, bk) in (0..PANEL_GROUPS).zip(panel.chunks_exact(C)).take(data) {
-            let mut bv = [zero(); NV];
-            for (v, w) in bv.iter_mut().zip(bk.chunks_exact(LANES)) {
-                if let Ok(w) = <&[u32; LANES]>::try_from(w) {
-                    *v = load(w);
-                }
-            }
-            for (acc_r, row) in acc.iter_mut().zip(a.iter()) {
-                let x = splat(row[k]);
-                for (o, &v) in acc_r.iter_mut().zip(bv.iter()) {
-                    *o = dpbusd(*o, x, v);
-                }
-            }
-        }
-        let mut out = [[0i32; C]; R];
-        for (out_r, acc_r) in out.iter_mut().zip(acc.iter()) {
-            for (o, &v) in out_r.chunks_exact_mut(LANES).zip(acc_r.iter()) {
-                if let Ok(o) = <&mut [i32; LANES]>::try_from(o) {
-                    store(v, o);
-                }
-            }
-        }
-        out
+        lanes_x86::tile::<Zmm, NV, R, C>(a, data, panel, Some(start))
     }
 
     /// Only through the checked entry point; never compiled without it.
@@ -248,40 +220,51 @@ fn portable<const R: usize, const C: usize>(
     acc
 }
 
-/// The zero vector.
-#[inline(always)]
-fn zero() -> __m512i {
-    splat(0)
-}
+/// A 512-bit vector of sixteen `i32` lanes.
+#[derive(Clone, Copy)]
+struct Zmm(__m512i);
 
-/// `w` in every lane.
-#[inline(always)]
-fn splat(w: u32) -> __m512i {
-    // SAFETY: only reached from `sweep`, compiled for AVX-512 F, which the
-    // caller of `sweep` has checked (the `Vnni` kernel is private to it).
-    unsafe { _mm512_set1_epi32(w as i32) }
-}
+impl Lanes for Zmm {
+    const W: usize = LANES;
 
-/// Sixteen words from memory.
-#[inline(always)]
-fn load(x: &[u32; LANES]) -> __m512i {
-    // SAFETY: `x` is 64 readable bytes and the load has no alignment
-    // requirement; only reached from `sweep` (AVX-512 F checked).
-    unsafe { _mm512_loadu_si512(x.as_ptr().cast()) }
-}
+    #[inline(always)]
+    fn zero() -> Self {
+        Self::splat(0)
+    }
 
-/// `acc + sum of the four u8 x i8 products` in each lane.
-#[inline(always)]
-fn dpbusd(acc: __m512i, unsigned: __m512i, signed: __m512i) -> __m512i {
-    // SAFETY: only reached from `sweep`, compiled for AVX-512 VNNI, which
-    // its caller has checked.
-    unsafe { _mm512_dpbusd_epi32(acc, unsigned, signed) }
-}
+    #[inline(always)]
+    fn splat(w: u32) -> Self {
+        // SAFETY: only reached from `sweep`, compiled for AVX-512 F, which the
+        // caller of `sweep` has checked (the `Vnni` kernel is private to it).
+        Zmm(unsafe { _mm512_set1_epi32(w as i32) })
+    }
 
-/// Sixteen lanes to memory.
-#[inline(always)]
-fn store(v: __m512i, out: &mut [i32; LANES]) {
-    // SAFETY: `out` is 64 writable bytes and the store has no alignment
-    // requirement; only reached from `sweep` (AVX-512 F checked).
-    unsafe { _mm512_storeu_si512(out.as_mut_ptr().cast(), v) }
+    #[inline(always)]
+    fn load(x: &[u32]) -> Self {
+        let Ok(x) = <&[u32; LANES]>::try_from(x) else {
+            return Self::zero();
+        };
+        // SAFETY: `x` is 64 readable bytes and the load has no alignment
+        // requirement; only reached from `sweep` (AVX-512 F checked).
+        Zmm(unsafe { _mm512_loadu_si512(x.as_ptr().cast()) })
+    }
+
+    /// `self + sum of the four u8 x i8 products` in each lane (`a` the
+    /// unsigned row word, `b` the signed panel vector).
+    #[inline(always)]
+    fn mac(self, a: Self, b: Self) -> Self {
+        // SAFETY: only reached from `sweep`, compiled for AVX-512 VNNI, which
+        // its caller has checked.
+        Zmm(unsafe { _mm512_dpbusd_epi32(self.0, a.0, b.0) })
+    }
+
+    #[inline(always)]
+    fn store(self, out: &mut [i32]) {
+        let Ok(out) = <&mut [i32; LANES]>::try_from(out) else {
+            return;
+        };
+        // SAFETY: `out` is 64 writable bytes and the store has no alignment
+        // requirement; only reached from `sweep` (AVX-512 F checked).
+        unsafe { _mm512_storeu_si512(out.as_mut_ptr().cast(), self.0) }
+    }
 }

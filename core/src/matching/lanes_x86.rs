@@ -1,0 +1,64 @@
+//! The int8 register tile shared by the x86-64 kernels ([`super::avx2_x86`],
+//! [`super::vnni_x86`]): `R` rows by `NV` vectors of 32-bit lanes, one
+//! broadcast row word multiply-added into each accumulator per word group.
+//! Each kernel supplies its vector type and its multiply-add.
+
+use super::tiled::{RowWords, PANEL_GROUPS};
+
+/// One vector of 32-bit lanes and the operations the tile needs. Every
+/// method is `#[inline(always)]` in its impl and only reached from its
+/// kernel's `#[target_feature]` entry point, the soundness argument of the
+/// intrinsics inside.
+pub(super) trait Lanes: Copy {
+    /// 32-bit lanes per vector.
+    const W: usize;
+    /// The zero vector.
+    fn zero() -> Self;
+    /// `w` in every lane.
+    fn splat(w: u32) -> Self;
+    /// `x` (exactly [`Self::W`] words; anything else loads zero).
+    fn load(x: &[u32]) -> Self;
+    /// The kernel's multiply-add of the packed words `a` and `b` into `self`.
+    fn mac(self, a: Self, b: Self) -> Self;
+    /// The lanes into `out` (exactly [`Self::W`] of them; anything else is
+    /// left as it is).
+    fn store(self, out: &mut [i32]);
+}
+
+/// Scores of `R` packed rows against a panel of `C == NV * V::W` columns over
+/// `groups` word groups; the accumulators start at `start` (`C` words) or
+/// at zero.
+#[inline(always)]
+pub(super) fn tile<V: Lanes, const NV: usize, const R: usize, const C: usize>(
+    a: &[RowWords; R],
+    groups: usize,
+    panel: &[u32],
+    start: Option<&[u32]>,
+) -> [[i32; C]; R] {
+    let mut init = [V::zero(); NV];
+    if let Some(start) = start {
+        for (v, w) in init.iter_mut().zip(start.chunks_exact(V::W)) {
+            *v = V::load(w);
+        }
+    }
+    let mut acc = [init; R];
+    for (k, bk) in (0..PANEL_GROUPS).zip(panel.chunks_exact(C)).take(groups) {
+        let mut bv = [V::zero(); NV];
+        for (v, w) in bv.iter_mut().zip(bk.chunks_exact(V::W)) {
+            *v = V::load(w);
+        }
+        for (acc_r, row) in acc.iter_mut().zip(a.iter()) {
+            let x = V::splat(row[k]);
+            for (o, &v) in acc_r.iter_mut().zip(bv.iter()) {
+                *o = o.mac(x, v);
+            }
+        }
+    }
+    let mut out = [[0i32; C]; R];
+    for (out_r, acc_r) in out.iter_mut().zip(acc.iter()) {
+        for (o, &v) in out_r.chunks_exact_mut(V::W).zip(acc_r.iter()) {
+            v.store(o);
+        }
+    }
+    out
+}
