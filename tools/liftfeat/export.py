@@ -21,8 +21,8 @@ import warnings
 import numpy as np
 import torch
 
-from . import heads, layers
-from .heads import DESCRIPTOR_DIM, KEYPOINT_CHANNELS, NORMAL_DIM
+from . import export_direct, heads, layers
+from .heads import DESCRIPTOR_DIM, KEYPOINT_CHANNELS, NORMAL_DIM, DepthHead
 from .lifting import AftAttention
 from .model import SIZE_MULTIPLE, LiftFeat, load_checkpoint
 from .seeded import seeded_model
@@ -77,11 +77,17 @@ def _aft_forward_explicit(self, d):
 
 
 def export_form(model: LiftFeat) -> LiftFeat:
-    """A copy of ``model`` whose graph exports in the fast form (same outputs)."""
+    """A copy of ``model`` whose graph exports in the fast form (same outputs).
+
+    The cell softmax is written out (``_aft_forward_explicit``) and the normal
+    head's full-resolution step uses direct convolutions (:mod:`export_direct`).
+    """
     fast = copy.deepcopy(model).eval()
     for module in fast.modules():
         if isinstance(module, AftAttention):
             module.forward = types.MethodType(_aft_forward_explicit, module)
+        elif isinstance(module, DepthHead):
+            module.forward = types.MethodType(export_direct.depth_head_forward, module)
     return fast
 
 

@@ -22,6 +22,8 @@ FINE_MATCHER_SHAPE = (512, 128)
 UPSAMPLINGS = 5
 #: Slices of one separable x2 upsampling: 4 per axis, 2 axes.
 SLICES_PER_UPSAMPLING = 8
+#: Channel chunks of the full-resolution normal step's input (export_direct).
+DIRECT_SLICES = 3
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +46,8 @@ def test_fixed_export_contract_and_diff(checkpoint, tmp_path):
     ops = collections.Counter(n.op_type for n in graph_model.graph.node)
     assert ops["BatchNormalization"] == 0 and ops["InstanceNormalization"] == 1
     # Upsampling is separable (no Resize); the per-cell unfold adds no Slice.
-    assert ops["Resize"] == 0 and ops["Slice"] == UPSAMPLINGS * SLICES_PER_UPSAMPLING
+    assert ops["Resize"] == 0
+    assert ops["Slice"] == UPSAMPLINGS * SLICES_PER_UPSAMPLING + DIRECT_SLICES
     shapes = {tuple(t.dims) for t in graph_model.graph.initializer}
     assert FINE_MATCHER_SHAPE not in shapes
     diffs = ex.compare(model, out, ex.check_image(H, W))
