@@ -13,7 +13,9 @@ relative pose (essential matrix, USAC_MAGSAC) on the 12 OAK-D pairs (AUC
 (row kept within 1.5 px, disparity inside the OAK-D depth range or within 3 px
 of motorcycle's ground truth; pose on rectified pairs alone rewards any
 row-aligned matches); (4) the mean angle between our normal head and
-the finite-difference normals of motorcycle's ground-truth depth.
+the finite-difference normals of motorcycle's ground-truth depth; (5)
+frame-to-frame VO on the rendered corridor of the Rust VO test
+(:mod:`tools.train.vo_eval`: rotation, translation and ATE errors).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, auc, matc
                    stereo_pairs)
 from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 from .teacher import XFeatTeacher
+from . import vo_eval
 from .train import HELDOUT_CROP, HELDOUT_PAIRS, heldout_accuracy, student_fn, teacher_fn
 
 #: Folder of the evaluation files (tools/data/fetch --eval).
@@ -140,6 +143,7 @@ def main(argv=None) -> None:
                    help="also report our model at this detection threshold (labelled)")
     p.add_argument("--skip-peers", action="store_true",
                    help="evaluate only our model (no XFeat / ORB / SIFT rows; faster)")
+    p.add_argument("--vo-dir", type=Path, default=vo_eval.VO_DIR, help="rendered VO sequence")
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -193,6 +197,9 @@ def main(argv=None) -> None:
                                    "motorcycle_deg": errs.get("motorcycle"),
                                    "motorcycle_match_precision": prec.get("motorcycle"),
                                    "per_pair": errs, "per_pair_precision": prec}
+    sequence = vo_eval.load_sequence(args.vo_dir)
+    if sequence is not None:
+        res["vo"] = {m_name: vo_eval.evaluate(ext, sequence) for m_name, ext in methods.items()}
     normal = motorcycle_normal_error(model, args.eval_dir)
     if normal is not None:
         res["motorcycle_normal_angle_deg"] = normal
@@ -236,6 +243,14 @@ def print_table(res: dict) -> None:
             print(f"| {m} | {o['auc@5']:.3f} | {o['auc@10']:.3f} | {o['auc@20']:.3f} | "
                   f"{o['median_deg']:.2f} | {o['match_precision']:.3f} | {r['motorcycle_deg']:.2f} | "
                   f"{r['motorcycle_match_precision']:.3f} |")
+    if "vo" in res:
+        print("\n| method | VO rotation err (deg/step, fraction) | translation err (m/step, fraction) "
+              "| ATE (m, fraction of path) | failed steps |")
+        print("|---|---|---|---|---|")
+        for m, r in res["vo"].items():
+            print(f"| {m} | {r['rotation_mean_deg']:.2f}, {r['rotation_fraction']:.2f} | "
+                  f"{r['translation_mean']:.3f}, {r['translation_fraction']:.2f} | "
+                  f"{r['ate_rmse']:.3f}, {r['ate_fraction']:.3f} | {r['failed_steps']} |")
 
 
 if __name__ == "__main__":

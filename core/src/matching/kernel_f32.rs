@@ -101,6 +101,10 @@ impl Kernel for F32 {
     }
 
     fn sweep_tiled(a: &[f32], b: &[f32], dim: usize, ws: &mut Split<'_>) {
+        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+        if super::avx_f32_x86::try_sweep(a, b, dim, ws) {
+            return;
+        }
         tiled::sweep::<Self, ROW_TILE, COL_TILE>(a, b, dim, ws);
     }
 
