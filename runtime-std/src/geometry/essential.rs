@@ -5,7 +5,7 @@ use nalgebra::Matrix3;
 
 use super::config::RobustConfig;
 use super::five_point::{self, SAMPLE_SIZE};
-use super::fundamental::{enforce_rank2, epipolar_row, sampson_sq, sampson_weight};
+use super::fundamental::{enforce_rank2, epipolar_row, sampson_sq};
 use super::intrinsics::Intrinsics;
 use super::linalg::{
     from_na, is_finite, least_squares_matrix, unit_frobenius, Row9, MAX_SOLVER_ITERATIONS,
@@ -18,10 +18,6 @@ use crate::error::{Error, Result};
 
 /// Pairs a least-squares (8-point) refit needs.
 const MIN_REFIT: usize = 8;
-/// Reweighted refits after the algebraic one: each weighs every pair's row
-/// by its Sampson gradient under the previous fit, so the refit minimises
-/// (close to) the Sampson distance instead of the algebraic residual.
-const SAMPSON_REFITS: usize = 3;
 
 /// An essential matrix, the relative pose it gives, and the inliers.
 #[derive(Clone, Debug, PartialEq)]
@@ -113,28 +109,6 @@ struct EssentialFit<'a> {
     q1: &'a [Point2],
 }
 
-impl EssentialFit<'_> {
-    /// Least-squares essential matrix of `inliers`, each row weighted by its
-    /// Sampson gradient under `prior` (unweighted without one).
-    fn weighted_fit(
-        &self,
-        inliers: &[usize],
-        prior: Option<&Matrix3<f64>>,
-    ) -> Option<Matrix3<f64>> {
-        let mut rows: Vec<Row9> = Vec::with_capacity(inliers.len());
-        for &i in inliers {
-            let (a, b) = (&self.q0[i], &self.q1[i]);
-            let w = match prior {
-                Some(e) => sampson_weight(e, a, b)?,
-                None => 1.0,
-            };
-            rows.push(epipolar_row(a, b).map(|v| v * w));
-        }
-        let e = project_essential(&least_squares_matrix(&rows)?)?;
-        is_finite(&e).then_some(e)
-    }
-}
-
 impl Estimator for EssentialFit<'_> {
     type Model = Matrix3<f64>;
     const SAMPLE_SIZE: usize = SAMPLE_SIZE;
@@ -151,14 +125,12 @@ impl Estimator for EssentialFit<'_> {
     }
 
     fn fit_inliers(&self, inliers: &[usize]) -> Option<Self::Model> {
-        let mut e = self.weighted_fit(inliers, None)?;
-        for _ in 0..SAMPSON_REFITS {
-            match self.weighted_fit(inliers, Some(&e)) {
-                Some(next) => e = next,
-                None => break,
-            }
-        }
-        Some(e)
+        let rows: Vec<Row9> = inliers
+            .iter()
+            .map(|&i| epipolar_row(&self.q0[i], &self.q1[i]))
+            .collect();
+        let e = project_essential(&least_squares_matrix(&rows)?)?;
+        is_finite(&e).then_some(e)
     }
 
     fn residual_sq(&self, e: &Self::Model, i: usize) -> f64 {

@@ -63,10 +63,8 @@ pub(crate) fn epipolar_row(x0: &Point2, x1: &Point2) -> Row9 {
     [c * a, c * b, c, d * a, d * b, d, a, b, 1.0]
 }
 
-/// The epipolar residual `x1^T f x0` and the squared norm of its gradient in
-/// the four image coordinates (the Sampson denominator).
-#[inline]
-fn epipolar_terms(f: &Matrix3<f64>, x0: &Point2, x1: &Point2) -> (f64, f64) {
+/// Squared Sampson distance of `x0 -> x1` under `f`; infinite when undefined.
+pub(crate) fn sampson_sq(f: &Matrix3<f64>, x0: &Point2, x1: &Point2) -> f64 {
     let ([a, b], [c, d]) = (*x0, *x1);
     // F x0 and F^T x1, written out: this runs for every pair and sample.
     let fa0 = f[(0, 0)] * a + f[(0, 1)] * b + f[(0, 2)];
@@ -75,26 +73,13 @@ fn epipolar_terms(f: &Matrix3<f64>, x0: &Point2, x1: &Point2) -> (f64, f64) {
     let fb0 = f[(0, 0)] * c + f[(1, 0)] * d + f[(2, 0)];
     let fb1 = f[(0, 1)] * c + f[(1, 1)] * d + f[(2, 1)];
     let num = c * fa0 + d * fa1 + fa2;
-    (num, fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1)
-}
-
-/// Squared Sampson distance of `x0 -> x1` under `f`; infinite when undefined.
-pub(crate) fn sampson_sq(f: &Matrix3<f64>, x0: &Point2, x1: &Point2) -> f64 {
-    let (num, den) = epipolar_terms(f, x0, x1);
+    let den = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
     let r = num * num / den;
     if r.is_finite() {
         r
     } else {
         f64::INFINITY
     }
-}
-
-/// Weight that turns the algebraic row of `x0 -> x1` into its Sampson
-/// distance under `f` (one over the gradient norm); `None` when undefined.
-pub(crate) fn sampson_weight(f: &Matrix3<f64>, x0: &Point2, x1: &Point2) -> Option<f64> {
-    let (_, den) = epipolar_terms(f, x0, x1);
-    let w = den.sqrt().recip();
-    (w.is_finite() && w > 0.0).then_some(w)
 }
 
 /// The closest rank-2 matrix (zeroes the smallest singular value).

@@ -72,8 +72,7 @@ fn forward_motion_with_two_cameras() {
     let mut rng = Rand::new(12);
     let s = two_view(&mut rng, &k0, &k1, &r, &t, 200, (4.0, 30.0));
     let est = estimate_pose(&s.p0, &s.p1, &k0, &k1, &RobustConfig::essential()).unwrap();
-    // The Sampson-weighted refits round differently (measured 1.2e-6 deg).
-    assert!(rotation_error_deg(&est.r, &r) < 1e-5);
+    assert!(rotation_error_deg(&est.r, &r) < 1e-6);
     assert!(angle_deg(&est.t, &unit(&t)) < 1e-5);
 }
 

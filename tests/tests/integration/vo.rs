@@ -23,7 +23,7 @@ const TOP_K: usize = 1000;
 /// Detection threshold: the distilled default model scores this rendered
 /// texture low; at the reference 0.1 only about 40 keypoints per frame survive.
 const DETECTION_THRESHOLD: f32 = 0.02;
-/// Largest accepted mean rotation error per step, degrees (measured: 0.77).
+/// Largest accepted mean rotation error per step, degrees (measured: 0.98).
 const MAX_RPE_ROTATION_DEG: f64 = 1.5;
 /// The mean rotation error must also stay below this fraction of the true
 /// mean rotation per step, 3.1 degrees here (a pipeline that never rotates
@@ -33,7 +33,7 @@ const MAX_RPE_ROTATION_FRACTION: f64 = 0.5;
 /// mean step length (measured: 0.17; a reversed direction scores 2, no motion 1).
 const MAX_RPE_TRANSLATION_FRACTION: f64 = 0.35;
 /// Largest accepted ATE (with true step lengths) as a fraction of the path
-/// length (measured: 0.033).
+/// length (measured: 0.05).
 const MAX_ATE_FRACTION: f64 = 0.1;
 
 fn sequence() -> PathBuf {
