@@ -1,14 +1,15 @@
-//! The int8 register tile shared by the x86-64 kernels ([`super::avx2_x86`],
-//! [`super::vnni_x86`]): `R` rows by `NV` vectors of 32-bit lanes, one
+//! The int8 register tile shared by the x86-64 kernels ([`super::madd_x86`],
+//! [`super::avx2_x86`], [`super::vnni_x86`]): `R` rows by `NV` vectors of 32-bit lanes, one
 //! broadcast row word multiply-added into each accumulator per word group.
 //! Each kernel supplies its vector type and its multiply-add.
 
 use super::tiled::{RowWords, PANEL_GROUPS};
 
 /// One vector of 32-bit lanes and the operations the tile needs. Every
-/// method is `#[inline(always)]` in its impl and only reached from its
-/// kernel's `#[target_feature]` entry point, the soundness argument of the
-/// intrinsics inside.
+/// method is `#[inline(always)]` in its impl. Its intrinsics are sound
+/// because the build enables their instruction set ([`super::madd_x86`]) or
+/// because they are only reached from the kernel's checked
+/// `#[target_feature]` entry point (the others).
 pub(super) trait Lanes: Copy {
     /// 32-bit lanes per vector.
     const W: usize;
