@@ -138,6 +138,8 @@ fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
         json.as_os_str(),
         "--max-side".as_ref(),
         "100".as_ref(),
+        "--epipolar-px".as_ref(),
+        "1.5".as_ref(),
     ]);
     let stdout = check_ok(&out);
     assert!(
@@ -148,6 +150,16 @@ fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
     assert_eq!(report["pairs"].as_array().unwrap().len(), 1);
     assert_eq!(report["auc"].as_array().unwrap().len(), 3);
     assert_eq!(report["max_side"], 100);
+    assert_eq!(report["epipolar_px"], 1.5);
+    let out = liftfeat(&[
+        "eval".as_ref(),
+        "pairs".as_ref(),
+        file.as_os_str(),
+        "--epipolar-px=0".as_ref(),
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("positive number of pixels"), "{stderr}");
 
     std::fs::write(&file, format!("l.png r.png 1 0 {k} {k} {t}\n")).unwrap();
     let out = liftfeat(&["eval".as_ref(), "pairs".as_ref(), file.as_os_str()]);

@@ -63,6 +63,7 @@ fn vo_writes_trajectory_picture_json_and_poses() {
     let frames = report["frames"].as_array().unwrap();
     assert_eq!(frames.len(), 4);
     assert_eq!(report["intrinsics"][0], 120.0);
+    assert_eq!(report["epipolar_px"], 1.0);
     assert_eq!(report["scale_from_gt"], true);
     // Ground-truth step lengths: every estimated step is 0.1 long.
     for pair in frames.windows(2) {
@@ -103,5 +104,49 @@ fn vo_needs_intrinsics_and_enough_poses() {
     assert!(e.contains("1 poses for 3 frames"), "{e}");
     let e = run(&["--intrinsics", "120,120,80"]);
     assert!(e.contains("expected 4 numbers"), "{e}");
+    for bad in ["0", "-1", "nan", "inf"] {
+        let flag = format!("--epipolar-px={bad}");
+        let e = run(&["--intrinsics", "120,120,80,60", &flag]);
+        assert!(e.contains("positive number of pixels"), "{bad}: {e}");
+    }
+    let e = run(&["--intrinsics", "120,120,80,60", "--epipolar-px", "one"]);
+    assert!(e.contains("`one`"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Inliers per frame of `liftfeat vo DIR --epipolar-px PX` (JSON).
+fn inliers_at(dir: &Path, px: &str) -> Vec<u64> {
+    let json = dir.join(format!("t{px}.json"));
+    let out = liftfeat(&[
+        "vo".as_ref(),
+        dir.as_os_str(),
+        "--epipolar-px".as_ref(),
+        px.as_ref(),
+        "--json".as_ref(),
+        json.as_os_str(),
+    ]);
+    check_ok(&out);
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(
+        report["epipolar_px"].as_f64().unwrap(),
+        px.parse::<f64>().unwrap()
+    );
+    let frames = report["frames"].as_array().unwrap();
+    frames
+        .iter()
+        .map(|f| f["inliers"].as_u64().unwrap())
+        .collect()
+}
+
+#[test]
+fn the_epipolar_threshold_reaches_the_estimator() {
+    let dir = scratch("threshold");
+    sequence(&dir, 3);
+    let (tight, wide) = (inliers_at(&dir, "0.05"), inliers_at(&dir, "8"));
+    let total = |v: &[u64]| v.iter().sum::<u64>();
+    assert!(
+        total(&wide) > total(&tight),
+        "0.05 px: {tight:?}, 8 px: {wide:?}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -122,3 +122,28 @@ def test_rendered_pair_has_labels_on_both_views():
     norms = np.linalg.norm(p.normals[0][:, p.valid[0]], axis=0)
     assert np.allclose(norms, 1.0, atol=1e-5)
     assert len(p.idx1) == len(p.idx2) > 0
+
+
+def test_zero_weight_terms_are_logged_but_give_no_gradient(tmp_path):
+    from tools.liftfeat.model import LiftFeat
+    from tools.train.train import LossWeights, batch_losses
+
+    _write_depth_dir(tmp_path)
+    items = depth_pairs.load_depth_dir(tmp_path, CROP)
+    rng = np.random.default_rng(1)
+    batch = depth_pairs.append(stack([make_pair(_texture(6, 200), rng, CROP)]),
+                               depth_pairs.normal_pairs(1, 0, CROP, depth_items=items, depth=1))
+    torch.manual_seed(0)
+    model = LiftFeat()
+
+    def teacher(x):
+        g = torch.Generator().manual_seed(2)
+        h, w = x.shape[2] // 8, x.shape[3] // 8
+        return torch.randn(len(x), 64, h, w, generator=g), torch.randn(len(x), 65, h, w, generator=g)
+
+    keypoints_only = LossWeights(desc_lifted=0.0, normal=0.0)
+    total, parts = batch_losses(model, teacher, batch, torch.Generator().manual_seed(0), keypoints_only, bf16=False)
+    assert parts["normal"] > 0.0 and parts["desc_lifted"] > 0.0
+    total.backward()
+    assert model.depth_head.convDepc.weight.grad is None
+    assert model.keypoint_head.conv.weight.grad.abs().sum() > 0

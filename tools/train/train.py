@@ -155,7 +155,9 @@ def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
     parts["desc_raw"] = losses.pair_descriptor_loss(raw[:b], raw[b:], batch.idx1, batch.idx2)
     if batch.normals is not None:
         parts["normal"] = normal_angular_loss(out.normals, batch.normals, batch.normal_valid)
-    total = sum(getattr(w, k) * v for k, v in parts.items())
+    # Zero-weight terms stay in the log but out of the graph, so that backward
+    # skips the heads only they reach (the normal head under desc_lifted=0,normal=0).
+    total = sum(getattr(w, k) * v for k, v in parts.items() if getattr(w, k) != 0.0)
     return total, {k: float(v.detach()) for k, v in parts.items()}
 
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use liftfeat::eval::{self, HomographyAccuracy, SequenceKind};
-use liftfeat::geometry::{self, Intrinsics, RobustConfig};
+use liftfeat::geometry::{self, Intrinsics, RobustConfig, ESSENTIAL_THRESHOLD_PX};
 use liftfeat::Features;
 use serde::Serialize;
 
@@ -76,6 +76,9 @@ struct PairsArgs {
     /// MegaDepth-1500 protocol uses 1200); keypoints stay in original pixels.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     max_side: Option<u32>,
+    /// Epipolar (Sampson) inlier threshold of the essential matrix, in pixels.
+    #[arg(long, value_name = "PX", default_value_t = ESSENTIAL_THRESHOLD_PX, value_parser = super::parse_pixels)]
+    epipolar_px: f64,
     #[command(flatten)]
     report: ReportArgs,
     #[command(flatten)]
@@ -304,6 +307,8 @@ struct PairsJson {
     top_k: usize,
     int8: bool,
     max_side: Option<u32>,
+    /// The essential matrix's inlier threshold, pixels.
+    epipolar_px: f64,
     failed: usize,
     /// AUC at 5, 10, 20 degrees.
     auc: Vec<(f64, f64)>,
@@ -333,7 +338,7 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
     let max_side = args.max_side.map(|s| s as usize);
     let mut extractors = Extractors::new(c, &bytes, max_side);
     let mut m = matcher(args.report.int8, c.threads())?;
-    let robust = RobustConfig::essential();
+    let robust = RobustConfig::essential().with_threshold_px(args.epipolar_px);
     let (mut f0, mut f1) = (Features::new(), Features::new());
     let mut errors = Vec::with_capacity(pairs.len());
     let mut records = Vec::with_capacity(pairs.len());
@@ -415,6 +420,7 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
             top_k: c.top_k().unwrap_or(0),
             int8: args.report.int8,
             max_side: args.max_side,
+            epipolar_px: args.epipolar_px,
             failed,
             auc,
             recall,

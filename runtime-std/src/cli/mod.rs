@@ -207,6 +207,17 @@ fn embedded_model() -> Result<Cow<'static, [u8]>, CliError> {
 
 /// "42 keypoints", "kept 4096 of 5210 keypoints (top-k)", or
 /// "0 keypoints (uniform image)".
+/// A finite, positive pixel threshold.
+pub(super) fn parse_pixels(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!(
+            "the threshold must be a positive number of pixels, found {v}"
+        )),
+        Err(e) => Err(format!("`{s}`: {e}")),
+    }
+}
+
 fn keypoint_count(f: &Features) -> String {
     if f.truncated() {
         format!("kept {} of {} keypoints (top-k)", f.len(), f.detected())

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use liftfeat::eval::{self, Alignment, RigidTransform};
-use liftfeat::geometry::{Intrinsics, RobustConfig};
+use liftfeat::geometry::{Intrinsics, RobustConfig, ESSENTIAL_THRESHOLD_PX};
 use liftfeat::vo::FrameToFrame;
 use liftfeat::Error;
 use serde::Serialize;
@@ -44,6 +44,9 @@ pub struct VoArgs {
     /// Match int8 descriptors instead of f32.
     #[arg(long)]
     int8: bool,
+    /// Epipolar (Sampson) inlier threshold of the essential matrix, in pixels.
+    #[arg(long, value_name = "PX", default_value_t = ESSENTIAL_THRESHOLD_PX, value_parser = super::parse_pixels)]
+    epipolar_px: f64,
     #[command(flatten)]
     pub(super) common: CommonArgs,
 }
@@ -148,6 +151,8 @@ struct FrameRecord {
 struct VoJson {
     dir: PathBuf,
     intrinsics: [f64; 4],
+    /// The essential matrix's inlier threshold, pixels.
+    epipolar_px: f64,
     scale_from_gt: bool,
     estimated_steps: usize,
     metrics: Option<Metrics>,
@@ -182,7 +187,7 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
         extractor,
         matcher(args.int8, c.threads())?,
         k,
-        RobustConfig::essential(),
+        RobustConfig::essential().with_threshold_px(args.epipolar_px),
     );
     // Poses start at the first true pose, so both trajectories share a world.
     let origin = gt.as_ref().map_or(RigidTransform::IDENTITY, |g| g[0]);
@@ -274,6 +279,7 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
         let report = VoJson {
             dir: args.dir.clone(),
             intrinsics: [k.fx, k.fy, k.cx, k.cy],
+            epipolar_px: args.epipolar_px,
             scale_from_gt: gt.is_some(),
             estimated_steps: estimated,
             metrics,

@@ -32,7 +32,7 @@ mod pose;
 mod ransac;
 mod refine_homography;
 
-pub use config::RobustConfig;
+pub use config::{RobustConfig, ESSENTIAL_THRESHOLD_PX, HOMOGRAPHY_THRESHOLD_PX};
 pub use essential::{estimate_pose, PoseEstimate};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate};
 pub use homography::{estimate_homography, HomographyEstimate};
