@@ -19,14 +19,9 @@ const DEFAULT_SIZE: (usize, usize) = (480, 640);
 /// Timed runs unless given.
 const DEFAULT_RUNS: usize = 4;
 
-type Res<T> = std::result::Result<T, Box<dyn std::error::Error>>;
-
-fn arg<T: std::str::FromStr>(args: &[String], i: usize, default: T) -> Res<T> {
-    match args.get(i) {
-        Some(s) => s.parse().map_err(|_| format!("bad argument {s}").into()),
-        None => Ok(default),
-    }
-}
+#[path = "support/args.rs"]
+mod args;
+use args::{arg, Res};
 
 /// Parses `bytes` as ONNX with the input pinned to `1 x 1 x h x w`.
 fn parse(bytes: &[u8], h: usize, w: usize) -> TractResult<InferenceModel> {

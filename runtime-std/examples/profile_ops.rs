@@ -25,14 +25,9 @@ const TOP_NODES: usize = 25;
 /// Milliseconds per second.
 const MS: f64 = 1e3;
 
-type Res<T> = std::result::Result<T, Box<dyn std::error::Error>>;
-
-fn arg<T: std::str::FromStr>(args: &[String], i: usize, default: T) -> Res<T> {
-    match args.get(i) {
-        Some(s) => s.parse().map_err(|_| format!("bad argument {s}").into()),
-        None => Ok(default),
-    }
-}
+#[path = "support/args.rs"]
+mod args;
+use args::{arg, Res};
 
 fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().collect();

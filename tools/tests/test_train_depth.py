@@ -85,23 +85,31 @@ def test_append_orders_labels_as_the_model_input(tmp_path):
     assert len(out.idx1) == 3
 
 
-def test_batch_losses_include_the_normal_term(tmp_path):
+def _random_teacher(x):
+    """Seeded random descriptors and logits in the teacher's shapes."""
+    g = torch.Generator().manual_seed(2)
+    h, w = x.shape[2] // 8, x.shape[3] // 8
+    return torch.randn(len(x), 64, h, w, generator=g), torch.randn(len(x), 65, h, w, generator=g)
+
+
+def _normal_batch(tmp_path, rng):
+    """One homography pair plus one depth-labelled pair, and a seeded model."""
     from tools.liftfeat.model import LiftFeat
-    from tools.train.train import LossWeights, batch_losses
 
     _write_depth_dir(tmp_path)
     items = depth_pairs.load_depth_dir(tmp_path, CROP)
-    rng = np.random.default_rng(1)
     batch = depth_pairs.append(stack([make_pair(_texture(6, 200), rng, CROP)]),
                                depth_pairs.normal_pairs(1, 0, CROP, depth_items=items, depth=1))
     torch.manual_seed(0)
-    model = LiftFeat()
+    return batch, LiftFeat()
 
-    def teacher(x):
-        g = torch.Generator().manual_seed(2)
-        h, w = x.shape[2] // 8, x.shape[3] // 8
-        return torch.randn(len(x), 64, h, w, generator=g), torch.randn(len(x), 65, h, w, generator=g)
 
+def test_batch_losses_include_the_normal_term(tmp_path):
+    from tools.train.train import LossWeights, batch_losses
+
+    rng = np.random.default_rng(1)
+    batch, model = _normal_batch(tmp_path, rng)
+    teacher = _random_teacher
     total, parts = batch_losses(model, teacher, batch, torch.Generator().manual_seed(0), LossWeights(), bf16=False)
     assert 0.0 < parts["normal"] <= np.pi
     total.backward()
@@ -125,24 +133,12 @@ def test_rendered_pair_has_labels_on_both_views():
 
 
 def test_zero_weight_terms_are_logged_but_give_no_gradient(tmp_path):
-    from tools.liftfeat.model import LiftFeat
     from tools.train.train import LossWeights, batch_losses
 
-    _write_depth_dir(tmp_path)
-    items = depth_pairs.load_depth_dir(tmp_path, CROP)
-    rng = np.random.default_rng(1)
-    batch = depth_pairs.append(stack([make_pair(_texture(6, 200), rng, CROP)]),
-                               depth_pairs.normal_pairs(1, 0, CROP, depth_items=items, depth=1))
-    torch.manual_seed(0)
-    model = LiftFeat()
-
-    def teacher(x):
-        g = torch.Generator().manual_seed(2)
-        h, w = x.shape[2] // 8, x.shape[3] // 8
-        return torch.randn(len(x), 64, h, w, generator=g), torch.randn(len(x), 65, h, w, generator=g)
-
+    batch, model = _normal_batch(tmp_path, np.random.default_rng(1))
     keypoints_only = LossWeights(desc_lifted=0.0, normal=0.0)
-    total, parts = batch_losses(model, teacher, batch, torch.Generator().manual_seed(0), keypoints_only, bf16=False)
+    total, parts = batch_losses(model, _random_teacher, batch, torch.Generator().manual_seed(0),
+                                keypoints_only, bf16=False)
     assert parts["normal"] > 0.0 and parts["desc_lifted"] > 0.0
     total.backward()
     assert model.depth_head.convDepc.weight.grad is None
