@@ -151,6 +151,7 @@ fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
     assert_eq!(report["auc"].as_array().unwrap().len(), 3);
     assert_eq!(report["max_side"], 100);
     assert_eq!(report["epipolar_px"], 1.5);
+    assert_eq!(report["scoring"], "msac");
     let out = liftfeat(&[
         "eval".as_ref(),
         "pairs".as_ref(),

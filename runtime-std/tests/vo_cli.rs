@@ -64,6 +64,7 @@ fn vo_writes_trajectory_picture_json_and_poses() {
     assert_eq!(frames.len(), 4);
     assert_eq!(report["intrinsics"][0], 120.0);
     assert_eq!(report["epipolar_px"], 1.0);
+    assert_eq!(report["scoring"], "msac");
     assert_eq!(report["scale_from_gt"], true);
     // Ground-truth step lengths: every estimated step is 0.1 long.
     for pair in frames.windows(2) {

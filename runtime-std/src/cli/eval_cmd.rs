@@ -79,6 +79,9 @@ struct PairsArgs {
     /// Epipolar (Sampson) inlier threshold of the essential matrix, in pixels.
     #[arg(long, value_name = "PX", default_value_t = ESSENTIAL_THRESHOLD_PX, value_parser = super::parse_pixels)]
     epipolar_px: f64,
+    /// Scoring of the essential matrix's consensus.
+    #[arg(long, value_enum, default_value_t)]
+    scoring: super::ScoringArg,
     #[command(flatten)]
     report: ReportArgs,
     #[command(flatten)]
@@ -309,6 +312,8 @@ struct PairsJson {
     max_side: Option<u32>,
     /// The essential matrix's inlier threshold, pixels.
     epipolar_px: f64,
+    /// The essential matrix's scoring.
+    scoring: super::ScoringArg,
     failed: usize,
     /// AUC at 5, 10, 20 degrees.
     auc: Vec<(f64, f64)>,
@@ -338,7 +343,9 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
     let max_side = args.max_side.map(|s| s as usize);
     let mut extractors = Extractors::new(c, &bytes, max_side);
     let mut m = matcher(args.report.int8, c.threads())?;
-    let robust = RobustConfig::essential().with_threshold_px(args.epipolar_px);
+    let robust = RobustConfig::essential()
+        .with_threshold_px(args.epipolar_px)
+        .with_scoring(args.scoring.into());
     let (mut f0, mut f1) = (Features::new(), Features::new());
     let mut errors = Vec::with_capacity(pairs.len());
     let mut records = Vec::with_capacity(pairs.len());
@@ -421,6 +428,7 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
             int8: args.report.int8,
             max_side: args.max_side,
             epipolar_px: args.epipolar_px,
+            scoring: args.scoring,
             failed,
             auc,
             recall,

@@ -207,6 +207,26 @@ fn embedded_model() -> Result<Cow<'static, [u8]>, CliError> {
 
 /// "42 keypoints", "kept 4096 of 5210 keypoints (top-k)", or
 /// "0 keypoints (uniform image)".
+/// `--scoring` of the commands that estimate an essential matrix.
+#[derive(clap::ValueEnum, serde::Serialize, Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum ScoringArg {
+    /// MSAC: a hard threshold.
+    #[default]
+    Msac,
+    /// MAGSAC++: the noise scale marginalised up to the threshold.
+    Magsac,
+}
+
+impl From<ScoringArg> for liftfeat::geometry::Scoring {
+    fn from(s: ScoringArg) -> Self {
+        match s {
+            ScoringArg::Msac => Self::Msac,
+            ScoringArg::Magsac => Self::MagsacPlusPlus,
+        }
+    }
+}
+
 /// A finite, positive pixel threshold.
 pub(super) fn parse_pixels(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {

@@ -47,6 +47,9 @@ pub struct VoArgs {
     /// Epipolar (Sampson) inlier threshold of the essential matrix, in pixels.
     #[arg(long, value_name = "PX", default_value_t = ESSENTIAL_THRESHOLD_PX, value_parser = super::parse_pixels)]
     epipolar_px: f64,
+    /// Scoring of the essential matrix's consensus.
+    #[arg(long, value_enum, default_value_t)]
+    scoring: super::ScoringArg,
     #[command(flatten)]
     pub(super) common: CommonArgs,
 }
@@ -153,6 +156,8 @@ struct VoJson {
     intrinsics: [f64; 4],
     /// The essential matrix's inlier threshold, pixels.
     epipolar_px: f64,
+    /// The essential matrix's scoring.
+    scoring: super::ScoringArg,
     scale_from_gt: bool,
     estimated_steps: usize,
     metrics: Option<Metrics>,
@@ -187,7 +192,9 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
         extractor,
         matcher(args.int8, c.threads())?,
         k,
-        RobustConfig::essential().with_threshold_px(args.epipolar_px),
+        RobustConfig::essential()
+            .with_threshold_px(args.epipolar_px)
+            .with_scoring(args.scoring.into()),
     );
     // Poses start at the first true pose, so both trajectories share a world.
     let origin = gt.as_ref().map_or(RigidTransform::IDENTITY, |g| g[0]);
@@ -280,6 +287,7 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
             dir: args.dir.clone(),
             intrinsics: [k.fx, k.fy, k.cx, k.cy],
             epipolar_px: args.epipolar_px,
+            scoring: args.scoring,
             scale_from_gt: gt.is_some(),
             estimated_steps: estimated,
             metrics,

@@ -15,6 +15,22 @@ pub const DEFAULT_MAX_ITERATIONS: usize = 10_000;
 /// Seed of both presets.
 pub const DEFAULT_SEED: u64 = 0;
 
+/// How the consensus scores a model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Scoring {
+    /// MSAC: each pair costs `min(r^2, threshold^2)`; local optimisation
+    /// refits to the pairs within the threshold.
+    #[default]
+    Msac,
+    /// MAGSAC++ (Barath et al., 2020): the noise scale is marginalised up to
+    /// `sigma_max = threshold`, pairs cost a loss that fades out by
+    /// 3.64 `sigma_max`, and local optimisation is least squares weighted
+    /// by each pair's likelihood. Less sensitive to the threshold than MSAC.
+    /// The essential matrix only.
+    MagsacPlusPlus,
+}
+
 /// Settings of a robust estimation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
@@ -31,6 +47,9 @@ pub struct RobustConfig {
     pub max_iterations: usize,
     /// Seed of the sampler: the same inputs and seed give the same result.
     pub seed: u64,
+    /// How models are scored. The inlier masks (and the adaptive iteration
+    /// count) always use [`Self::threshold_px`].
+    pub scoring: Scoring,
 }
 
 impl RobustConfig {
@@ -41,6 +60,7 @@ impl RobustConfig {
             confidence: HOMOGRAPHY_CONFIDENCE,
             max_iterations: DEFAULT_MAX_ITERATIONS,
             seed: DEFAULT_SEED,
+            scoring: Scoring::Msac,
         }
     }
 
@@ -52,6 +72,7 @@ impl RobustConfig {
             confidence: ESSENTIAL_CONFIDENCE,
             max_iterations: DEFAULT_MAX_ITERATIONS,
             seed: DEFAULT_SEED,
+            scoring: Scoring::Msac,
         }
     }
 
@@ -73,10 +94,29 @@ impl RobustConfig {
         self
     }
 
+    /// Sets the scoring.
+    pub const fn with_scoring(mut self, scoring: Scoring) -> Self {
+        self.scoring = scoring;
+        self
+    }
+
     /// Sets the sampler seed.
     pub const fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
         self
+    }
+
+    /// [`Self::validate`], and that the scoring is MSAC: the estimators
+    /// other than the essential matrix have no MAGSAC++ refit.
+    pub(crate) fn validate_msac(&self, estimator: &'static str) -> Result<()> {
+        self.validate()?;
+        if self.scoring != Scoring::Msac {
+            return Err(Error::Config {
+                field: "RobustConfig::scoring",
+                requirement: estimator,
+            });
+        }
+        Ok(())
     }
 
     /// Checks every field.

@@ -3,16 +3,17 @@
 
 use nalgebra::Matrix3;
 
-use super::config::RobustConfig;
+use super::config::{RobustConfig, Scoring};
 use super::five_point::{self, SAMPLE_SIZE};
 use super::fundamental::{enforce_rank2, epipolar_row, sampson_sq};
 use super::intrinsics::Intrinsics;
 use super::linalg::{
     from_na, is_finite, least_squares_matrix, unit_frobenius, Row9, MAX_SOLVER_ITERATIONS,
 };
+use super::magsac::MagsacLoss;
 use super::points::check_pairs;
 use super::pose;
-use super::ransac::{self, Estimator};
+use super::ransac::{self, Consensus, Estimator, Loss};
 use super::{Mat3, Point2};
 use crate::error::{Error, Result};
 
@@ -66,7 +67,12 @@ pub fn estimate_pose(
     let threshold = cfg.threshold_px / (0.5 * (k0.mean_focal() + k1.mean_focal()));
     let threshold_sq = threshold * threshold;
     let est = EssentialFit { q0: &q0, q1: &q1 };
-    let best = ransac::run(&est, cfg, threshold_sq).ok_or_else(|| {
+    let loss = match cfg.scoring {
+        Scoring::Msac => Loss::Msac,
+        Scoring::MagsacPlusPlus => Loss::Magsac(MagsacLoss::new(threshold)),
+    };
+    let consensus = Consensus { threshold_sq, loss };
+    let best = ransac::run_with(&est, cfg, &consensus).ok_or_else(|| {
         Error::Geometry(format!(
             "essential matrix: no sample of 5 pairs out of {} gave an essential matrix \
              (the points may be degenerate)",
@@ -103,6 +109,12 @@ fn project_essential(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     unit_frobenius(&(u * Matrix3::from_diagonal(&s) * v_t))
 }
 
+/// The essential matrix closest to the least-squares solution of `rows`.
+fn fit_rows(rows: &[Row9]) -> Option<Matrix3<f64>> {
+    let e = project_essential(&least_squares_matrix(rows)?)?;
+    is_finite(&e).then_some(e)
+}
+
 /// Normalized pairs for the driver.
 struct EssentialFit<'a> {
     q0: &'a [Point2],
@@ -129,8 +141,17 @@ impl Estimator for EssentialFit<'_> {
             .iter()
             .map(|&i| epipolar_row(&self.q0[i], &self.q1[i]))
             .collect();
-        let e = project_essential(&least_squares_matrix(&rows)?)?;
-        is_finite(&e).then_some(e)
+        fit_rows(&rows)
+    }
+
+    /// Each epipolar row scaled by the square root of its weight.
+    fn fit_weighted(&self, idx: &[usize], weights: &[f64]) -> Option<Self::Model> {
+        let rows: Vec<Row9> = idx
+            .iter()
+            .zip(weights)
+            .map(|(&i, &w)| epipolar_row(&self.q0[i], &self.q1[i]).map(|v| v * w.sqrt()))
+            .collect();
+        fit_rows(&rows)
     }
 
     fn residual_sq(&self, e: &Self::Model, i: usize) -> f64 {

@@ -31,7 +31,7 @@ pub struct FundamentalEstimate {
 /// `cfg.threshold_px`.
 ///
 /// # Errors
-/// [`Error::Config`] for a bad `cfg`; [`Error::Geometry`] if the lists
+/// [`Error::Config`] for a bad `cfg` (MAGSAC++ scoring included); [`Error::Geometry`] if the lists
 /// differ in length, have fewer than 8 pairs, hold a non-finite value, are
 /// collinear, or no sample gives a fundamental matrix.
 pub fn estimate_fundamental(
@@ -39,7 +39,7 @@ pub fn estimate_fundamental(
     p1: &[Point2],
     cfg: &RobustConfig,
 ) -> Result<FundamentalEstimate> {
-    cfg.validate()?;
+    cfg.validate_msac("Scoring::Msac for a fundamental matrix (MAGSAC++ is implemented for the essential matrix only)")?;
     check_pairs(p0, p1, SAMPLE_SIZE, "fundamental matrix")?;
     let est = FundamentalFit::new(p0, p1);
     let threshold_sq = cfg.threshold_px * cfg.threshold_px;

@@ -36,7 +36,7 @@ pub struct HomographyEstimate {
 /// `cfg.threshold_px` pixels. The model is refit to all inliers at the end.
 ///
 /// # Errors
-/// [`Error::Config`] for a bad `cfg`; [`Error::Geometry`] if the lists
+/// [`Error::Config`] for a bad `cfg` (MAGSAC++ scoring included); [`Error::Geometry`] if the lists
 /// differ in length, have fewer than 4 pairs, hold a non-finite value, are
 /// collinear, or no sample gives a homography.
 pub fn estimate_homography(
@@ -44,7 +44,9 @@ pub fn estimate_homography(
     p1: &[Point2],
     cfg: &RobustConfig,
 ) -> Result<HomographyEstimate> {
-    cfg.validate()?;
+    cfg.validate_msac(
+        "Scoring::Msac for a homography (MAGSAC++ is implemented for the essential matrix only)",
+    )?;
     check_pairs(p0, p1, SAMPLE_SIZE, "homography")?;
     let est = HomographyFit::new(p0, p1);
     let threshold_sq = cfg.threshold_px * cfg.threshold_px;

@@ -1,6 +1,7 @@
 //! Robust two-view geometry: homography, essential matrix with relative pose,
 //! and fundamental matrix, each estimated from point matches with an
-//! outliers-tolerant consensus (LO-RANSAC with truncated-quadratic scoring).
+//! outliers-tolerant consensus (LO-RANSAC with truncated-quadratic scoring;
+//! MAGSAC++ scoring as an option for the essential matrix, [`Scoring`]).
 //!
 //! The public API uses plain arrays ([`Point2`], [`Mat3`]); no linear
 //! algebra types leak. The estimators are deterministic for a given
@@ -25,6 +26,7 @@ mod fundamental;
 mod homography;
 mod intrinsics;
 mod linalg;
+mod magsac;
 mod matched;
 mod normalize;
 mod points;
@@ -32,7 +34,7 @@ mod pose;
 mod ransac;
 mod refine_homography;
 
-pub use config::{RobustConfig, ESSENTIAL_THRESHOLD_PX, HOMOGRAPHY_THRESHOLD_PX};
+pub use config::{RobustConfig, Scoring, ESSENTIAL_THRESHOLD_PX, HOMOGRAPHY_THRESHOLD_PX};
 pub use essential::{estimate_pose, PoseEstimate};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate};
 pub use homography::{estimate_homography, HomographyEstimate};

@@ -1,11 +1,14 @@
 //! The consensus driver shared by the estimators: LO-RANSAC with MSAC
-//! (truncated quadratic) scoring and an adaptive iteration count.
+//! (truncated quadratic) or MAGSAC++ scoring and an adaptive iteration count.
 //!
 //! Each time a sample gives a better model, local optimisation refits the
-//! model to all its inliers by least squares and keeps the refit while the
-//! score improves (Chum et al., "Locally Optimized RANSAC", 2003).
+//! model and keeps the refit while the score improves (Chum et al., "Locally
+//! Optimized RANSAC", 2003): by least squares on its inliers under MSAC, by
+//! least squares weighted with the MAGSAC++ weights (sigma-consensus++)
+//! under MAGSAC++.
 
 use super::config::RobustConfig;
+use super::magsac::MagsacLoss;
 
 /// Most least-squares refits in one local optimisation.
 const LO_MAX_STEPS: usize = 10;
@@ -26,8 +29,52 @@ pub(crate) trait Estimator {
     fn fit_minimal(&self, sample: &[usize], out: &mut Vec<Self::Model>);
     /// Least-squares model through the pairs `inliers`, if any.
     fn fit_inliers(&self, inliers: &[usize]) -> Option<Self::Model>;
+    /// Weighted least-squares model through the pairs `idx` (weight
+    /// `weights[k]` for pair `idx[k]`), if any. Estimators without one
+    /// return `None`, which ends the MAGSAC++ local optimisation.
+    fn fit_weighted(&self, idx: &[usize], weights: &[f64]) -> Option<Self::Model> {
+        let _ = (idx, weights);
+        None
+    }
     /// Squared residual of pair `i` under `model` (may be infinite).
     fn residual_sq(&self, model: &Self::Model, i: usize) -> f64;
+}
+
+/// How models are scored.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Loss {
+    /// `min(r^2, threshold^2)` per pair.
+    Msac,
+    /// The MAGSAC++ loss per pair.
+    Magsac(MagsacLoss),
+}
+
+/// The scoring of one estimation: the loss, and the threshold that decides
+/// which pairs are counted as inliers (for the iteration count and the mask).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Consensus {
+    /// Squared inlier threshold.
+    pub threshold_sq: f64,
+    /// The loss.
+    pub loss: Loss,
+}
+
+impl Consensus {
+    /// MSAC at `threshold_sq`.
+    pub(crate) fn msac(threshold_sq: f64) -> Self {
+        Self {
+            threshold_sq,
+            loss: Loss::Msac,
+        }
+    }
+
+    /// The cost of one squared residual.
+    fn cost_of(&self, r_sq: f64) -> f64 {
+        match &self.loss {
+            Loss::Msac => r_sq.min(self.threshold_sq),
+            Loss::Magsac(m) => m.loss(r_sq),
+        }
+    }
 }
 
 /// A scored model.
@@ -35,7 +82,7 @@ pub(crate) trait Estimator {
 pub(crate) struct Scored<M> {
     /// The model.
     pub model: M,
-    /// MSAC cost: the sum over pairs of `min(r^2, threshold^2)`; lower is better.
+    /// The sum over pairs of the loss (MSAC: `min(r^2, threshold^2)`); lower is better.
     pub cost: f64,
     /// Pairs with `r^2 <= threshold^2`.
     pub inliers: usize,
@@ -46,18 +93,16 @@ pub(crate) struct Scored<M> {
 fn score_below<E: Estimator>(
     est: &E,
     model: E::Model,
-    threshold_sq: f64,
+    consensus: &Consensus,
     bound: f64,
 ) -> Option<Scored<E::Model>> {
     let (mut cost, mut inliers) = (0.0, 0usize);
     for i in 0..est.len() {
         let r = est.residual_sq(&model, i);
-        if r <= threshold_sq {
-            cost += r;
+        if r <= consensus.threshold_sq {
             inliers += 1;
-        } else {
-            cost += threshold_sq;
         }
+        cost += consensus.cost_of(r);
         if cost >= bound {
             return None;
         }
@@ -94,21 +139,66 @@ pub(crate) fn inlier_mask<E: Estimator>(est: &E, model: &E::Model, threshold_sq:
         .collect()
 }
 
-/// Refits `best` to its inliers while that lowers the cost.
+/// Local optimisation of a new best model, by the scoring's own refit.
 fn local_optimise<E: Estimator>(
     est: &E,
+    best: Scored<E::Model>,
+    consensus: &Consensus,
+) -> Scored<E::Model> {
+    match &consensus.loss {
+        Loss::Msac => refit_inliers(est, best, consensus),
+        Loss::Magsac(m) => refit_weighted(est, best, consensus, m),
+    }
+}
+
+/// Refits `best` to its inliers while that lowers the cost.
+fn refit_inliers<E: Estimator>(
+    est: &E,
     mut best: Scored<E::Model>,
-    threshold_sq: f64,
+    consensus: &Consensus,
 ) -> Scored<E::Model> {
     for _ in 0..LO_MAX_STEPS {
-        let inliers = inlier_indices(est, &best.model, threshold_sq);
+        let inliers = inlier_indices(est, &best.model, consensus.threshold_sq);
         if inliers.len() < E::MIN_REFIT {
             break;
         }
         let Some(model) = est.fit_inliers(&inliers) else {
             break;
         };
-        match score_below(est, model, threshold_sq, best.cost) {
+        match score_below(est, model, consensus, best.cost) {
+            Some(refit) => best = refit,
+            None => break,
+        }
+    }
+    best
+}
+
+/// Refits `best` by least squares weighted with the MAGSAC++ weights of its
+/// residuals (sigma-consensus++), while that lowers the cost.
+fn refit_weighted<E: Estimator>(
+    est: &E,
+    mut best: Scored<E::Model>,
+    consensus: &Consensus,
+    loss: &MagsacLoss,
+) -> Scored<E::Model> {
+    let (mut idx, mut weights) = (Vec::new(), Vec::new());
+    for _ in 0..LO_MAX_STEPS {
+        idx.clear();
+        weights.clear();
+        for i in 0..est.len() {
+            let w = loss.weight(est.residual_sq(&best.model, i));
+            if w > 0.0 {
+                idx.push(i);
+                weights.push(w);
+            }
+        }
+        if idx.len() < E::MIN_REFIT {
+            break;
+        }
+        let Some(model) = est.fit_weighted(&idx, &weights) else {
+            break;
+        };
+        match score_below(est, model, consensus, best.cost) {
             Some(refit) => best = refit,
             None => break,
         }
@@ -146,12 +236,21 @@ fn sample_distinct(rng: &mut fastrand::Rng, n: usize, k: usize, out: &mut Vec<us
     }
 }
 
-/// Runs the consensus and returns the best model, or `None` if no sample
-/// gave a model. The caller has checked `cfg` and that `est.len() >= SAMPLE_SIZE`.
+/// [`run_with`] under MSAC at `threshold_sq`.
 pub(crate) fn run<E: Estimator>(
     est: &E,
     cfg: &RobustConfig,
     threshold_sq: f64,
+) -> Option<Scored<E::Model>> {
+    run_with(est, cfg, &Consensus::msac(threshold_sq))
+}
+
+/// Runs the consensus and returns the best model, or `None` if no sample
+/// gave a model. The caller has checked `cfg` and that `est.len() >= SAMPLE_SIZE`.
+pub(crate) fn run_with<E: Estimator>(
+    est: &E,
+    cfg: &RobustConfig,
+    consensus: &Consensus,
 ) -> Option<Scored<E::Model>> {
     let n = est.len();
     if n < E::SAMPLE_SIZE || E::SAMPLE_SIZE == 0 {
@@ -170,10 +269,10 @@ pub(crate) fn run<E: Estimator>(
         est.fit_minimal(&sample, &mut candidates);
         for model in candidates.drain(..) {
             let bound = best.as_ref().map_or(f64::INFINITY, |b| b.cost);
-            let Some(scored) = score_below(est, model, threshold_sq, bound) else {
+            let Some(scored) = score_below(est, model, consensus, bound) else {
                 continue;
             };
-            let improved = local_optimise(est, scored, threshold_sq);
+            let improved = local_optimise(est, scored, consensus);
             needed = needed_iterations(
                 improved.inliers as f64 / n as f64,
                 E::SAMPLE_SIZE,

@@ -1,6 +1,7 @@
 //! Essential matrix and relative pose: exact, noisy with outliers, planar
 //! scenes, two different cameras, degenerate input.
 
+use liftfeat::geometry::Scoring;
 use liftfeat::{estimate_pose, Error, Intrinsics, Mat3, RobustConfig};
 
 use crate::geometry::scene::*;
@@ -76,24 +77,77 @@ fn forward_motion_with_two_cameras() {
     assert!(angle_deg(&est.t, &unit(&t)) < 1e-5);
 }
 
-#[test]
-fn noise_and_outliers_are_handled() {
+/// 600 pairs of [`motion`] with Gaussian noise of `noise` px per coordinate
+/// and 40 % outliers at least 10 px off their epipolar line; the outlier
+/// truth mask.
+fn noisy_scene(noise: f64) -> (TwoView, Vec<bool>) {
     let (k, (r, t)) = (camera(), motion());
     let mut rng = Rand::new(13);
     let mut s = two_view(&mut rng, &k, &k, &r, &t, 600, (3.0, 15.0));
-    add_noise(&mut rng, &mut s.p0, 0.5);
-    add_noise(&mut rng, &mut s.p1, 0.5);
+    add_noise(&mut rng, &mut s.p0, noise);
+    add_noise(&mut rng, &mut s.p1, noise);
     let f = fundamental(&k, &k, &r, &t);
     let truth = add_outliers(&mut rng, &s.p0, &mut s.p1, 0.4, |a, q| {
         sampson(&f, a, q) > 10.0
     });
-    let est = estimate_pose(&s.p0, &s.p1, &k, &k, &RobustConfig::essential()).unwrap();
+    (s, truth)
+}
+
+/// Estimates the pose of [`noisy_scene`] and checks it against [`motion`];
+/// returns (recall, precision) of the inlier mask.
+fn pose_of_noisy_scene(noise: f64, cfg: &RobustConfig) -> (f64, f64) {
+    let (k, (r, t)) = (camera(), motion());
+    let (s, truth) = noisy_scene(noise);
+    let est = estimate_pose(&s.p0, &s.p1, &k, &k, cfg).unwrap();
     let (re, te) = (rotation_error_deg(&est.r, &r), angle_deg(&est.t, &unit(&t)));
     assert!(re < 0.5 && te < 2.0, "R error {re} deg, t error {te} deg");
-    let (recall, precision) = recall_precision(&est.inliers, &truth);
+    recall_precision(&est.inliers, &truth)
+}
+
+#[test]
+fn noise_and_outliers_are_handled() {
+    let (recall, precision) = pose_of_noisy_scene(0.5, &RobustConfig::essential());
     // Sampson threshold 1 px against a 0.5 px noise per coordinate and image.
     assert!(recall > 0.85, "recall {recall}");
     assert_eq!(precision, 1.0, "outliers are 10 px off their epipolar line");
+}
+
+#[test]
+fn magsac_scoring_handles_noise_and_outliers_and_exact_points() {
+    let (k, (r, t)) = (camera(), motion());
+    let magsac = RobustConfig::essential().with_scoring(Scoring::MagsacPlusPlus);
+    let mut rng = Rand::new(10);
+    let s = two_view(&mut rng, &k, &k, &r, &t, 80, (3.0, 15.0));
+    let est = estimate_pose(&s.p0, &s.p1, &k, &k, &magsac).unwrap();
+    assert!(rotation_error_deg(&est.r, &r) < 1e-6);
+    assert!(angle_deg(&est.t, &unit(&t)) < 1e-6, "t {:?}", est.t);
+
+    // Noise of 1 px per coordinate, against a 1 px sigma_max.
+    let (_, precision) = pose_of_noisy_scene(1.0, &magsac);
+    assert_eq!(precision, 1.0, "outliers are 10 px off their epipolar line");
+}
+
+#[test]
+fn magsac_scoring_is_refused_where_it_is_not_implemented() {
+    let magsac = RobustConfig::homography().with_scoring(Scoring::MagsacPlusPlus);
+    let p: Vec<[f64; 2]> = (0..20)
+        .map(|i| {
+            [
+                f64::from(i % 5) * 10.0,
+                f64::from(i / 5) * 7.0 + f64::from(i % 3),
+            ]
+        })
+        .collect();
+    for e in [
+        liftfeat::geometry::estimate_homography(&p, &p, &magsac).unwrap_err(),
+        liftfeat::geometry::estimate_fundamental(&p, &p, &magsac).unwrap_err(),
+    ] {
+        let text = e.to_string();
+        assert!(
+            matches!(e, Error::Config { .. }) && text.contains("essential matrix only"),
+            "{text}"
+        );
+    }
 }
 
 #[test]
