@@ -218,13 +218,18 @@ fn degenerate_input_is_a_geometry_error() {
 
 #[test]
 fn random_input_does_not_panic() {
-    let (k, cfg) = (camera(), RobustConfig::essential().with_max_iterations(300));
-    let mut rng = Rand::new(16);
-    let a: Vec<_> = (0..50).map(|_| rng.pixel()).collect();
-    let b: Vec<_> = (0..50).map(|_| rng.pixel()).collect();
-    let _ = estimate_pose(&a, &b, &k, &k, &cfg);
-    let huge: Vec<_> = (0..50)
-        .map(|_| [rng.uniform(-1e300, 1e300), rng.uniform(-1e300, 1e300)])
-        .collect();
-    let _ = estimate_pose(&huge, &huge, &k, &k, &cfg);
+    let k = camera();
+    for scoring in [Scoring::Msac, Scoring::MagsacPlusPlus] {
+        let cfg = RobustConfig::essential()
+            .with_max_iterations(300)
+            .with_scoring(scoring);
+        let mut rng = Rand::new(16);
+        let a: Vec<_> = (0..50).map(|_| rng.pixel()).collect();
+        let b: Vec<_> = (0..50).map(|_| rng.pixel()).collect();
+        let _ = estimate_pose(&a, &b, &k, &k, &cfg);
+        let huge: Vec<_> = (0..50)
+            .map(|_| [rng.uniform(-1e300, 1e300), rng.uniform(-1e300, 1e300)])
+            .collect();
+        let _ = estimate_pose(&huge, &huge, &k, &k, &cfg);
+    }
 }
