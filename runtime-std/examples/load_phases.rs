@@ -21,7 +21,7 @@ const DEFAULT_RUNS: usize = 4;
 
 #[path = "support/args.rs"]
 mod args;
-use args::{arg, Res};
+use args::{arg, model_args, Res};
 
 /// Parses `bytes` as ONNX with the input pinned to `1 x 1 x h x w`.
 fn parse(bytes: &[u8], h: usize, w: usize) -> TractResult<InferenceModel> {
@@ -31,14 +31,10 @@ fn parse(bytes: &[u8], h: usize, w: usize) -> TractResult<InferenceModel> {
 }
 
 fn main() -> Res<()> {
-    let args: Vec<String> = std::env::args().collect();
-    let path = args
-        .get(1)
-        .ok_or("usage: load_phases MODEL.onnx [HEIGHT WIDTH [RUNS]]")?;
-    let h = arg(&args, 2, DEFAULT_SIZE.0)?;
-    let w = arg(&args, 3, DEFAULT_SIZE.1)?;
-    let runs = arg(&args, 4, DEFAULT_RUNS)?;
-    let bytes = std::fs::read(path)?;
+    let m = model_args("load_phases MODEL.onnx [HEIGHT WIDTH [RUNS]]", DEFAULT_SIZE)?;
+    let (h, w) = (m.height, m.width);
+    let runs = arg(&m.all, 4, DEFAULT_RUNS)?;
+    let bytes = std::fs::read(&m.path)?;
     let nnef = tract_nnef::nnef().with_onnx();
     let mut tar = Vec::new();
     nnef.write_to_tar(

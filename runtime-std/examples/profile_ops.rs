@@ -27,17 +27,16 @@ const MS: f64 = 1e3;
 
 #[path = "support/args.rs"]
 mod args;
-use args::{arg, Res};
+use args::{arg, model_args, Res};
 
 fn main() -> Res<()> {
-    let args: Vec<String> = std::env::args().collect();
-    let path = args
-        .get(1)
-        .ok_or("usage: profile_ops MODEL.onnx [H W [THREADS [RUNS]]]")?;
-    let height = arg(&args, 2, DEFAULT_SIZE.0)?;
-    let width = arg(&args, 3, DEFAULT_SIZE.1)?;
-    let threads: usize = arg(&args, 4, 1)?;
-    let runs: usize = arg(&args, 5, DEFAULT_RUNS)?;
+    let m = model_args(
+        "profile_ops MODEL.onnx [H W [THREADS [RUNS]]]",
+        DEFAULT_SIZE,
+    )?;
+    let (path, height, width) = (m.path.as_str(), m.height, m.width);
+    let threads: usize = arg(&m.all, 4, 1)?;
+    let runs: usize = arg(&m.all, 5, DEFAULT_RUNS)?;
     let t0 = Instant::now();
     let model = tract_onnx::onnx()
         .model_for_path(path)?
