@@ -10,6 +10,11 @@ part (MatMul, Softmax over all cells, the residual Adds) stays float, because
 a per-tensor uint8 grid cannot represent the soft-maxed keys of a whole image
 (most are ~1/N). ``--ops Conv,MatMul`` quantises the Linear layers too, for
 comparison (see DRIFT.md).
+
+``--format qoperator`` writes QLinearConv nodes instead of QDQ pairs and
+``--per-tensor`` one weight scale per tensor; both exist to measure how tract
+runs those graph forms (BENCHMARKS.md, "tract's int8 kernel on AVX2"). The
+shipped int8 model is QDQ, per channel.
 """
 
 import argparse
@@ -29,6 +34,10 @@ DEFAULT_OPS = ("Conv",)
 CALIBRATION_METHODS = {"minmax": "MinMax", "entropy": "Entropy", "percentile": "Percentile"}
 #: Default calibration method.
 DEFAULT_METHOD = "minmax"
+#: Graph forms offered (name -> onnxruntime QuantFormat member).
+QUANT_FORMATS = {"qdq": "QDQ", "qoperator": "QOperator"}
+#: Default graph form.
+DEFAULT_FORMAT = "qdq"
 #: Number of calibration photos used at most.
 DEFAULT_CALIBRATION = 12
 
@@ -69,11 +78,12 @@ def input_size(model_path):
 
 
 def quantize(model_path, out_path, ops=DEFAULT_OPS, count=DEFAULT_CALIBRATION, photo_dir=PHOTO_DIR,
-             exclude=(), method=DEFAULT_METHOD):
-    """Write the QDQ int8 model; return the calibration photos used.
+             exclude=(), method=DEFAULT_METHOD, quant_format=DEFAULT_FORMAT, per_channel=True):
+    """Write the int8 model; return the calibration photos used.
 
     ``exclude``: node-name substrings kept in float. ``method``: a key of
-    CALIBRATION_METHODS.
+    CALIBRATION_METHODS. ``quant_format``: a key of QUANT_FORMATS.
+    ``per_channel``: one weight scale per output channel, else per tensor.
     """
     from onnxruntime.quantization import CalibrationMethod, QuantFormat, QuantType, quantize_static
     from onnxruntime.quantization.shape_inference import quant_pre_process
@@ -87,7 +97,8 @@ def quantize(model_path, out_path, ops=DEFAULT_OPS, count=DEFAULT_CALIBRATION, p
         quant_pre_process(str(model_path), str(prepared), skip_optimization=True, skip_symbolic_shape=True)
         quantize_static(
             str(prepared), str(out_path), PhotoReader(photos, height, width),
-            quant_format=QuantFormat.QDQ, op_types_to_quantize=list(ops), per_channel=True,
+            quant_format=getattr(QuantFormat, QUANT_FORMATS[quant_format]),
+            op_types_to_quantize=list(ops), per_channel=per_channel,
             activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8,
             calibrate_method=getattr(CalibrationMethod, CALIBRATION_METHODS[method]),
             nodes_to_exclude=excluded_nodes(prepared, exclude),
@@ -97,7 +108,7 @@ def quantize(model_path, out_path, ops=DEFAULT_OPS, count=DEFAULT_CALIBRATION, p
 
 def main(argv=None) -> int:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(description="Static int8 QDQ quantisation")
+    parser = argparse.ArgumentParser(description="Static int8 quantisation (QDQ by default)")
     parser.add_argument("--model", type=pathlib.Path, required=True, help="fixed-size f32 ONNX")
     parser.add_argument("--out", type=pathlib.Path, required=True)
     parser.add_argument("--ops", default=",".join(DEFAULT_OPS), help="comma-separated op types")
@@ -105,15 +116,19 @@ def main(argv=None) -> int:
     parser.add_argument("--photos", type=pathlib.Path, default=PHOTO_DIR)
     parser.add_argument("--exclude", default="", help="comma-separated node-name substrings kept float")
     parser.add_argument("--method", choices=sorted(CALIBRATION_METHODS), default=DEFAULT_METHOD)
+    parser.add_argument("--format", choices=sorted(QUANT_FORMATS), default=DEFAULT_FORMAT,
+                        help="qdq (shipped) or qoperator (QLinearConv)")
+    parser.add_argument("--per-tensor", action="store_true", help="one weight scale per tensor")
     args = parser.parse_args(argv)
     exclude = tuple(p for p in args.exclude.split(",") if p)
     try:
         photos = quantize(args.model, args.out, tuple(args.ops.split(",")), args.count, args.photos,
-                          exclude, args.method)
+                          exclude, args.method, args.format, not args.per_tensor)
     except (OSError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(f"wrote {args.out} ({args.ops}, {args.method}, excluded {list(exclude)}; "
+    scale = "per tensor" if args.per_tensor else "per channel"
+    print(f"wrote {args.out} ({args.format}, {scale}, {args.ops}, {args.method}, excluded {list(exclude)}; "
           f"calibrated on {len(photos)} photos)")
     return 0
 

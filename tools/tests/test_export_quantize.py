@@ -52,3 +52,18 @@ def test_quantize_conv_only_qdq_and_drift(tmp_path):
     assert 0.0 <= rows[0]["iou"] <= 1.0 and rows[0]["kp_f32"] > 0
     text, mean = drift.report(size, rows, f32, int8)
     assert "IoU" in text and set(mean) >= {"iou", "agreement"}
+
+
+@needs_photos
+def test_quantize_qoperator_per_tensor(tmp_path):
+    f32 = tmp_path / "f32.onnx"
+    int8 = tmp_path / "int8.onnx"
+    ex.export(seeded_model(3), f32, H, W)
+    quantize(f32, int8, count=1, quant_format="qoperator", per_channel=False)
+    graph = onnx.load(str(int8)).graph
+    ops = collections.Counter(n.op_type for n in graph.node)
+    assert ops["QLinearConv"] > 0 and ops["Conv"] == 0
+    inits = {t.name: t for t in graph.initializer}
+    for node in graph.node:
+        if node.op_type == "QLinearConv":  # inputs: x, x_scale, x_zp, w, w_scale, ...
+            assert len(inits[node.input[4]].dims) == 0 or inits[node.input[4]].dims == [1]
