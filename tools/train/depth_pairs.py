@@ -161,4 +161,5 @@ def append(batch: PairBatch, pairs: list[NormalPair]) -> PairBatch:
     return PairBatch(img1, img2,
                      batch.idx1 + [torch.from_numpy(p.idx1) for p in pairs],
                      batch.idx2 + [torch.from_numpy(p.idx2) for p in pairs],
-                     normals.reshape(2 * (b + n), 3, s, s), valid.reshape(2 * (b + n), s, s))
+                     normals.reshape(2 * (b + n), 3, s, s), valid.reshape(2 * (b + n), s, s),
+                     batch.h_1to2)

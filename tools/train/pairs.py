@@ -39,6 +39,7 @@ class PairBatch:
 
     normals / normal_valid (optional): labels of the 2B images in model order
     (all first views, then all second views), 2B x 3 x S x S and 2B x S x S.
+    h_1to2 (optional): K x 3 x 3 homographies of the first K pairs.
     """
 
     img1: torch.Tensor
@@ -47,6 +48,7 @@ class PairBatch:
     idx2: list[torch.Tensor] = field(default_factory=list)
     normals: torch.Tensor | None = None
     normal_valid: torch.Tensor | None = None
+    h_1to2: torch.Tensor | None = None
 
 
 def make_pair(src: np.ndarray, rng: np.random.Generator, crop: int,
@@ -91,7 +93,8 @@ def stack(pairs: list[Pair]) -> PairBatch:
     img2 = torch.from_numpy(np.stack([p.img2 for p in pairs]))[:, None]
     return PairBatch(img1, img2,
                      [torch.from_numpy(p.idx1) for p in pairs],
-                     [torch.from_numpy(p.idx2) for p in pairs])
+                     [torch.from_numpy(p.idx2) for p in pairs],
+                     h_1to2=torch.from_numpy(np.stack([p.h_1to2 for p in pairs]).astype(np.float32)))
 
 
 def heldout_pairs(photos: list[np.ndarray], count: int, crop: int,

@@ -63,7 +63,12 @@ def keypoint_labels(logits: torch.Tensor, threshold: float = TEACHER_THRESHOLD) 
     The label of a cell is the offset dy * 8 + dx of its strongest keypoint,
     else 64 (no keypoint).
     """
-    hm = heatmap(logits)
+    return heatmap_labels(heatmap(logits), threshold)
+
+
+@torch.no_grad()
+def heatmap_labels(hm: torch.Tensor, threshold: float = TEACHER_THRESHOLD) -> torch.Tensor:
+    """`keypoint_labels` of a B x 1 x 8h x 8w keypoint probability map."""
     peak = (hm == F.max_pool2d(hm, NMS_KERNEL, stride=1, padding=NMS_KERNEL // 2)) & (hm > threshold)
     kept = torch.where(peak, hm, torch.zeros_like(hm))
     b, _, hh, ww = kept.shape
