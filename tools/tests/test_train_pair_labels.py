@@ -68,3 +68,4 @@ def test_pairs_without_a_homography_keep_their_own_heatmap():
     mean = 0.5 * (hm[0] + hm[2])  # identity: both views get the pair mean
     assert torch.allclose(out[0], mean, atol=1e-5) and torch.allclose(out[2], mean, atol=1e-5)
     assert torch.equal(adapt_pairs(hm, torch.zeros(0, 3, 3), 2), hm)
+
