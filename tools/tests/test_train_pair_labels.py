@@ -69,3 +69,19 @@ def test_pairs_without_a_homography_keep_their_own_heatmap():
     assert torch.allclose(out[0], mean, atol=1e-5) and torch.allclose(out[2], mean, atol=1e-5)
     assert torch.equal(adapt_pairs(hm, torch.zeros(0, 3, 3), 2), hm)
 
+
+
+def test_repeatability_loss_prefers_peaks_at_corresponding_pixels():
+    from tools.train.pair_labels import repeatability_loss
+    logits = torch.full((2, 65, 4, 4), -5.0)
+    logits[:, 64] = 0.0
+    logits[:, 10] = 6.0  # both views peak at offset 10 of every cell
+    h = torch.eye(3)[None]
+    agree = repeatability_loss(logits, h, 1)
+    moved = logits.clone()
+    moved[1, 10], moved[1, 50] = -5.0, 6.0  # view 2 peaks elsewhere
+    assert agree < repeatability_loss(moved, h, 1) / 10
+    logits.requires_grad_(True)
+    repeatability_loss(logits, h, 1).backward()
+    assert logits.grad.abs().sum() > 0
+    assert repeatability_loss(logits, torch.zeros(0, 3, 3), 1) == 0

@@ -34,7 +34,7 @@ from .depth_pairs import append, load_depth_dir, normal_pairs
 from .metrics import mnn_cell_accuracy
 from .normals import normal_angular_loss
 from .pairs import PairBatch, heldout_pairs, make_batch, stack
-from .pair_labels import adapt_pairs
+from .pair_labels import adapt_pairs, repeatability_loss
 from .teacher import TEACHER_THRESHOLD, XFeatTeacher, heatmap, heatmap_labels
 
 #: Number of fixed held-out pairs.
@@ -67,6 +67,8 @@ class LossWeights:
     desc_raw: float = 0.25
     #: Normal angular loss (MODEL.md section 6), on the labelled pixels only.
     normal: float = 2.0
+    #: The student's keypoint maps across each homography pair (pair_labels.repeatability_loss).
+    kpt_repeat: float = 0.0
 
 
 def parse_weights(text: str) -> LossWeights:
@@ -159,6 +161,8 @@ def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
         "kpt_distill": losses.keypoint_distillation(out.logits, t_logits),
         "desc_distill": losses.descriptor_distillation(out.raw, t_desc),
     }
+    if batch.h_1to2 is not None and w.kpt_repeat != 0.0:
+        parts["kpt_repeat"] = repeatability_loss(out.logits, batch.h_1to2, b)
     lifted = out.lifted_cells
     parts["desc_lifted"] = losses.pair_descriptor_loss(lifted[:b], lifted[b:], batch.idx1, batch.idx2)
     raw = losses.cells(out.raw)
