@@ -3,7 +3,7 @@
     python -m tools.train.localisation --checkpoint runtime-std/models/liftfeat.pth [--pairs 32]
 
 On the held-out synthetic pairs of `tools.train.eval`, for our reference
-pipeline, XFeat and SIFT: the detector's repeatability (share of view-1
+pipeline, XFeat, ALIKED and SIFT: the detector's repeatability (share of view-1
 keypoints, inside view 2 once mapped, with a view-2 keypoint within
 1 / 2 / 3 px), the share of MNN matches whose keypoint in view 2
 lies within 1 / 2 / 3 / 8 px of the true position of its view-1 keypoint,
@@ -26,9 +26,12 @@ from tools.liftfeat.model import load_checkpoint
 from .eval import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error, synthetic_pairs
 from .homography import apply_h
 from .images import DEFAULT_IMAGE_DIR
-from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
+from .aliked import DEFAULT_MODEL, AlikedExtractor
+from .peers import TOP_K, CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 from .train import HELDOUT_CROP
 
+#: Methods measured, in print order.
+METHODS = ("ours", "xfeat", "aliked", "sift")
 #: Distances (pixels) at which the share of matches is reported.
 RADII = (1.0, 2.0, 3.0, 8.0)
 #: Matches within this distance feed the oracle fit.
@@ -96,13 +99,15 @@ def main(argv=None) -> None:
     ap.add_argument("--checkpoint", required=True)
     ap.add_argument("--pairs", type=int, default=32)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--aliked-model", default=DEFAULT_MODEL)
+    ap.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset of " + ",".join(METHODS))
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     _, _, pairs = synthetic_pairs(DEFAULT_IMAGE_DIR, args.pairs, HELDOUT_CROP)
-    methods = {"ours": OursExtractor(ForwardCache(load_checkpoint(args.checkpoint))),
-               "xfeat": XFeatExtractor(), "sift": CvExtractor("sift")}
-    for name, ex in methods.items():
-        s = measure(ex, pairs)
+    build = {"ours": lambda: OursExtractor(ForwardCache(load_checkpoint(args.checkpoint))),
+             "xfeat": XFeatExtractor, "aliked": lambda: AlikedExtractor(TOP_K, args.aliked_model), "sift": lambda: CvExtractor("sift")}
+    for name in args.methods.split(","):
+        s = measure(build[name](), pairs)
         print(name, " ".join(f"{k}={v:.3f}" for k, v in s.items()))
 
 

@@ -34,8 +34,9 @@ from .depth_pairs import append, load_depth_dir, normal_pairs
 from .metrics import mnn_cell_accuracy
 from .normals import normal_angular_loss
 from .pairs import PairBatch, heldout_pairs, make_batch, stack
-from .pair_labels import adapt_pairs, repeatability_loss
-from .teacher import TEACHER_THRESHOLD, XFeatTeacher, heatmap, heatmap_labels
+from .kpt_labels import ALIKED_LABEL_THRESHOLD, SOURCES, KeypointLabeler
+from .pair_labels import repeatability_loss
+from .teacher import TEACHER_THRESHOLD, XFeatTeacher
 
 #: Number of fixed held-out pairs.
 HELDOUT_PAIRS = 16
@@ -111,6 +112,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--pair-labels", action="store_true",
                    help="keypoint NLL labels from the teacher heatmaps averaged over each homography "
                         "pair (homographic adaptation), which favours repeatable keypoints")
+    p.add_argument("--kpt-labels", choices=SOURCES, default="xfeat",
+                   help="teacher of the keypoint NLL labels (tools/train/kpt_labels.py)")
+    p.add_argument("--aliked-threshold", type=float, default=ALIKED_LABEL_THRESHOLD,
+                   help="ALIKED score threshold of the keypoint NLL labels")
     p.add_argument("--rendered-pairs", type=int, default=0,
                    help="rendered 3D pairs (tools.render) added to each batch, with normal labels")
     p.add_argument("--depth-dir", type=Path,
@@ -138,21 +143,16 @@ def learning_rate(base: float, step: int, decay_steps: int) -> float:
 
 def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
                  gen: torch.Generator, w: LossWeights, bf16: bool = True,
-                 label_threshold: float = TEACHER_THRESHOLD,
-                 pair_labels: bool = False) -> tuple[torch.Tensor, dict]:
+                 labeler: KeypointLabeler | None = None) -> tuple[torch.Tensor, dict]:
     """Total loss and its named parts for one batch (student under bf16 autocast if `bf16`).
 
-    The keypoint NLL labels are the teacher's keypoints above `label_threshold`;
-    with `pair_labels`, of its heatmaps averaged over each homography pair
-    (tools.train.pair_labels).
+    The keypoint NLL labels come from `labeler` (tools.train.kpt_labels;
+    default: XFeat's keypoints).
     """
     b = batch.img1.shape[0]
     x = torch.cat([batch.img1, batch.img2])
     t_desc, t_logits = teacher(x)
-    hm = heatmap(t_logits)
-    if pair_labels and batch.h_1to2 is not None:
-        hm = adapt_pairs(hm, batch.h_1to2, b)
-    labels = heatmap_labels(hm, label_threshold)
+    labels = (labeler or KeypointLabeler())(x, t_logits, batch.h_1to2, b)
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
         out = model.forward_train(x.contiguous(memory_format=torch.channels_last))
     out = TrainOutputs(*(t.float() for t in (out.raw, out.logits, out.normals, out.lifted, out.lifted_cells)))
@@ -244,6 +244,7 @@ def main(argv=None) -> None:
     elif args.init is not None:
         checkpoint.load(args.init, model)
     weights = args.weights
+    labeler = KeypointLabeler(args.kpt_labels, args.label_threshold, args.aliked_threshold, args.pair_labels)
     gen = torch.Generator()
     textures = None
     if args.rendered_pairs:
@@ -273,8 +274,7 @@ def main(argv=None) -> None:
         if args.rendered_pairs or depth_count:
             batch = append(batch, normal_pairs(args.seed, step, args.crop, textures, args.rendered_pairs,
                                                depth_items, depth_count))
-        total, parts = batch_losses(model, teacher, batch, gen, weights, bf16, args.label_threshold,
-                                    args.pair_labels)
+        total, parts = batch_losses(model, teacher, batch, gen, weights, bf16, labeler)
         opt.zero_grad(set_to_none=True)
         total.backward()
         gnorm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), GRAD_CLIP))

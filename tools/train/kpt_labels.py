@@ -1,0 +1,60 @@
+"""Where the 65-way keypoint NLL labels come from (`--kpt-labels`).
+
+- `xfeat`: XFeat's keypoints (its heatmap's 5x5 peaks above the threshold).
+  Almost every cell gets a label, but XFeat's peaks repeat within 1 px on
+  only ~12 % of points (`tools.train.localisation`).
+- `aliked`: ALIKED's keypoints, from its full-resolution score map, as the
+  paper does with ALIKE. Sparser (~20 % of cells at 0.05) and far more
+  repeatable (~30 % within 1 px); the other cells are labelled "no keypoint".
+- `hybrid`: ALIKED's label where ALIKED has a keypoint, XFeat's elsewhere, so
+  the label density stays XFeat's.
+
+With `pair_labels`, either heatmap is first averaged over each homography
+pair (tools.train.pair_labels).
+"""
+
+from __future__ import annotations
+
+import torch
+
+from .pair_labels import adapt_pairs
+from .teacher import NO_KEYPOINT, TEACHER_THRESHOLD, heatmap, heatmap_labels
+
+#: Label sources accepted by `--kpt-labels`.
+SOURCES = ("xfeat", "aliked", "hybrid")
+#: Default ALIKED score threshold of a label (ALIKED detects at 0.2; 0.05 keeps ~20 % of cells).
+ALIKED_LABEL_THRESHOLD = 0.05
+
+
+class KeypointLabeler:
+    """Turns a batch (and XFeat's logits on it) into B x h x w int64 cell labels."""
+
+    def __init__(self, source: str = "xfeat", threshold: float = TEACHER_THRESHOLD,
+                 aliked_threshold: float = ALIKED_LABEL_THRESHOLD, pair_labels: bool = False,
+                 aliked=None) -> None:
+        if source not in SOURCES:
+            raise ValueError(f"unknown keypoint label source {source!r}; expected one of {SOURCES}")
+        self.source = source
+        self.threshold = threshold
+        self.aliked_threshold = aliked_threshold
+        self.pair_labels = pair_labels
+        self.aliked = aliked
+        if source != "xfeat" and aliked is None:
+            from .aliked import AlikedTeacher
+            self.aliked = AlikedTeacher()
+
+    def _labels(self, hm: torch.Tensor, threshold: float, h_1to2, b: int) -> torch.Tensor:
+        if self.pair_labels and h_1to2 is not None:
+            hm = adapt_pairs(hm, h_1to2, b)
+        return heatmap_labels(hm, threshold)
+
+    @torch.no_grad()
+    def __call__(self, x: torch.Tensor, t_logits: torch.Tensor, h_1to2=None, b: int = 0) -> torch.Tensor:
+        """Labels of `x` (2B x 1 x H x W: views 1 then views 2) given XFeat's logits on it."""
+        if self.source == "xfeat":
+            return self._labels(heatmap(t_logits), self.threshold, h_1to2, b)
+        ali = self._labels(self.aliked.heatmap(x), self.aliked_threshold, h_1to2, b)
+        if self.source == "aliked":
+            return ali
+        xf = self._labels(heatmap(t_logits), self.threshold, h_1to2, b)
+        return torch.where(ali != NO_KEYPOINT, ali, xf)
