@@ -349,3 +349,63 @@ fn int8_agrees_with_f32() {
         "perturbed agreement {perturbed:?}"
     );
 }
+
+/// Quantized unit descriptors (the x86 16-bit tile's domain) over several
+/// column blocks, partial tiles and odd dimensions.
+#[test]
+fn i8_quantized_units_match_brute_force() {
+    for (dim, seed) in [
+        (DESCRIPTOR_DIM, 0x2468_ace1u32),
+        (37, 0x1111_2223),
+        (128, 0x5555_0001),
+    ] {
+        let mut qa = vec![0i8; 301 * dim];
+        let mut qb = vec![0i8; 259 * dim];
+        quantize(&unit_vectors(301, dim, seed), &mut qa).unwrap();
+        quantize(&unit_vectors(259, dim, seed ^ 0xffff), &mut qb).unwrap();
+        let cfg = MatchConfig::default();
+        let got = run_i8(&qa, &qb, dim, &cfg);
+        assert!(!got.is_empty(), "no matches at dim {dim}");
+        assert_eq!(got, naive(&i8_sim(&qa, &qb, dim), &cfg), "dim {dim}");
+    }
+}
+
+/// Norms at and past the limit of 16-bit partial sums (`|a| |b| <= 32767`),
+/// and `-128` in `b`: a kernel that took these without its guard would wrap
+/// the sums and pick other matches.
+#[test]
+fn i8_norms_past_the_16_bit_limit_match_brute_force() {
+    let dim = DESCRIPTOR_DIM;
+    let spike = |width: usize, v: i8, at: usize| -> Vec<i8> {
+        let mut x = vec![0i8; dim];
+        for k in 0..width {
+            x[(at + k) % dim] = v;
+        }
+        x
+    };
+    // Two 127s: dot 32258, just inside; three: 48387, past it; -128 spikes.
+    for (width, v) in [
+        (2usize, 127i8),
+        (3, 127),
+        (4, 127),
+        (2, -128),
+        (64, 127),
+        (64, -128),
+    ] {
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        for r in 0..40 {
+            a.extend(spike(width, v, r));
+            a.extend(spike(1, 1 + r as i8, r + 7));
+            b.extend(spike(width, if r % 2 == 0 { v } else { -v.max(-127) }, r));
+            b.extend(spike(width, 3, r + 1));
+        }
+        let cfg = MatchConfig::new().with_min_cossim(0.0).with_ratio(1.0);
+        let got = run_i8(&a, &b, dim, &cfg);
+        assert_eq!(
+            got,
+            naive(&i8_sim(&a, &b, dim), &cfg),
+            "width {width}, value {v}"
+        );
+    }
+}

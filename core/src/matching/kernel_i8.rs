@@ -131,11 +131,16 @@ impl Kernel for I8 {
     }
 
     /// AVX-512 VNNI where the CPU has it (see [`super::vnni_x86`]), then
-    /// AVX2 where the build targets less (see [`super::avx2_x86`]),
-    /// otherwise this kernel's own tile.
+    /// AVX2 with 16-bit sums where the norms allow (see
+    /// [`super::maddubs_x86`]), then AVX2 where the build targets less (see
+    /// [`super::avx2_x86`]), otherwise this kernel's own tile.
     fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
         #[cfg(target_arch = "x86_64")]
         if super::vnni_x86::try_sweep(a, b, dim, ws) {
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if super::maddubs_x86::try_sweep(a, b, dim, ws) {
             return;
         }
         #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]

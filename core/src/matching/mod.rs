@@ -19,6 +19,8 @@
 mod avx2_x86;
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 mod avx_f32_x86;
+#[cfg(target_arch = "x86_64")]
+mod cols_avx2_x86;
 mod config;
 mod kernel_f32;
 mod kernel_i8;
@@ -26,6 +28,8 @@ mod kernel_i8;
 mod lanes_x86;
 #[cfg(target_arch = "x86_64")]
 mod madd_x86;
+#[cfg(target_arch = "x86_64")]
+mod maddubs_x86;
 mod parts;
 mod sweep;
 mod tiled;

@@ -61,6 +61,21 @@ pub(crate) trait Kernel {
     ) -> [[Self::Score; C]; R];
     /// [`tiled::sweep`] with this kernel's register tile.
     fn sweep_tiled(a: &[Self::Elem], b: &[Self::Elem], dim: usize, ws: &mut Split<'_>);
+    /// Offers a tile's scores of rows `i0..i0 + R` (in that order) to the
+    /// bests of its `C` columns; kernels may vectorise it.
+    #[inline(always)]
+    fn offer_tile_cols<const R: usize, const C: usize>(
+        s: &[[Self::Score; C]; R],
+        best: &mut [u32; C],
+        idx: &mut [u32; C],
+        i0: usize,
+    ) where
+        Self: Sized,
+    {
+        for (r, srow) in s.iter().enumerate() {
+            tiled::offer_cols::<Self>(srow, best, idx, i0 + r);
+        }
+    }
 }
 
 /// Rows of `a` per register tile.

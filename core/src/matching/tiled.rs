@@ -152,11 +152,7 @@ fn rows<K: Kernel, const R: usize, const C: usize>(
             <&mut [u32; C]>::try_from(&mut ws.col_best[cols.clone()]),
             <&mut [u32; C]>::try_from(&mut ws.col_idx[cols.clone()]),
         ) {
-            (Ok(cb), Ok(ci)) => {
-                for (r, srow) in s.iter().enumerate() {
-                    offer_cols::<K>(srow, cb, ci, i0 + r);
-                }
-            }
+            (Ok(cb), Ok(ci)) => K::offer_tile_cols::<R, C>(&s, cb, ci, i0),
             _ => {
                 // The last, partial panel.
                 for (r, srow) in s.iter().enumerate() {
@@ -178,7 +174,7 @@ fn rows<K: Kernel, const R: usize, const C: usize>(
 
 /// Offers row `i`'s scores to the column bests (branch-free, so it vectorises).
 #[inline(always)]
-fn offer_cols<K: Kernel>(s: &[K::Score], best: &mut [u32], idx: &mut [u32], i: usize) {
+pub(crate) fn offer_cols<K: Kernel>(s: &[K::Score], best: &mut [u32], idx: &mut [u32], i: usize) {
     for ((&v, b), x) in s.iter().zip(best.iter_mut()).zip(idx.iter_mut()) {
         let better = v > K::from_word(*b);
         *b = if better { K::to_word(v) } else { *b };
