@@ -19,7 +19,7 @@ use core::arch::x86_64::{
     _mm256_setzero_si256, _mm256_storeu_si256,
 };
 
-use super::cols_avx2_x86;
+use super::cols_x86;
 use super::kernel_i8::I8;
 use super::lanes_x86::{self, Lanes};
 use super::sweep::Kernel;
@@ -131,7 +131,7 @@ impl Kernel for Avx2 {
         lanes_x86::tile::<Ymm, NV, R, C>(a, groups, panel, None)
     }
 
-    /// With AVX2 compares ([`super::cols_avx2_x86`]).
+    /// With AVX2 compares ([`super::cols_x86`]).
     #[inline(always)]
     fn offer_tile_cols<const R: usize, const C: usize>(
         s: &[[i32; C]; R],
@@ -141,7 +141,7 @@ impl Kernel for Avx2 {
     ) {
         // SAFETY: only reached from `sweep` (AVX2 checked), into which it
         // is inlined.
-        unsafe { cols_avx2_x86::offer::<Self, R, C>(s, best, idx, i0) }
+        unsafe { cols_x86::offer::<Self, R, C>(s, best, idx, i0) }
     }
 
     /// Only through the checked entry point; never compiled without it.

@@ -11,8 +11,10 @@
 //! do not compile this module.
 #![allow(unsafe_code)]
 
+use super::cols_x86;
 use super::kernel_f32::F32;
-use super::tiled::{self, MAX_COL_TILE};
+use super::sweep::Kernel;
+use super::tiled::{self, RowWords, MAX_COL_TILE};
 use super::workspace::Split;
 
 /// Rows per register tile.
@@ -52,5 +54,76 @@ pub(super) fn try_sweep(a: &[f32], b: &[f32], dim: usize, ws: &mut Split<'_>) ->
 /// The CPU must support AVX.
 #[target_feature(enable = "avx")]
 unsafe fn sweep(a: &[f32], b: &[f32], dim: usize, ws: &mut Split<'_>) {
-    tiled::sweep::<F32, ROW_TILE, COL_TILE>(a, b, dim, ws);
+    tiled::sweep::<Avx, ROW_TILE, COL_TILE>(a, b, dim, ws);
+}
+
+/// [`F32`] with the AVX column-best update ([`super::cols_x86`]); private
+/// to this module, so only reached from [`sweep`].
+struct Avx;
+
+impl Kernel for Avx {
+    type Elem = f32;
+    type Score = f32;
+    const WORST: f32 = F32::WORST;
+    const UNIT: f32 = F32::UNIT;
+    const BLOCK_BYTES: usize = F32::BLOCK_BYTES;
+    const K_PER_WORD: usize = F32::K_PER_WORD;
+
+    #[inline(always)]
+    fn to_word(s: f32) -> u32 {
+        F32::to_word(s)
+    }
+
+    #[inline(always)]
+    fn from_word(w: u32) -> f32 {
+        F32::from_word(w)
+    }
+
+    #[inline(always)]
+    fn score_f32(s: f32) -> f32 {
+        F32::score_f32(s)
+    }
+
+    #[inline(always)]
+    fn dot_fixed<const D: usize>(a: &[f32; D], b: &[f32; D]) -> f32 {
+        F32::dot_fixed(a, b)
+    }
+
+    #[inline(always)]
+    fn dot(a: &[f32], b: &[f32]) -> f32 {
+        F32::dot(a, b)
+    }
+
+    #[inline(always)]
+    fn pack(col: &[f32], g: usize) -> u32 {
+        F32::pack(col, g)
+    }
+
+    #[inline(always)]
+    fn tile<const R: usize, const C: usize>(
+        a: &[RowWords; R],
+        groups: usize,
+        panel: &[u32],
+    ) -> [[f32; C]; R] {
+        F32::tile::<R, C>(a, groups, panel)
+    }
+
+    #[inline(always)]
+    fn offer_tile_cols<const R: usize, const C: usize>(
+        s: &[[f32; C]; R],
+        best: &mut [u32; C],
+        idx: &mut [u32; C],
+        i0: usize,
+    ) {
+        // SAFETY: only reached from `sweep` (AVX checked), into which it is
+        // inlined; the f32 compares need AVX only.
+        unsafe { cols_x86::offer::<Self, R, C>(s, best, idx, i0) }
+    }
+
+    /// Only through the checked entry point.
+    fn sweep_tiled(a: &[f32], b: &[f32], dim: usize, ws: &mut Split<'_>) {
+        if !try_sweep(a, b, dim, ws) {
+            F32::sweep_tiled(a, b, dim, ws);
+        }
+    }
 }

@@ -27,7 +27,7 @@ use core::arch::x86_64::{
     _mm256_slli_epi32, _mm256_srai_epi32, _mm256_storeu_si256,
 };
 
-use super::cols_avx2_x86;
+use super::cols_x86;
 use super::kernel_i8::I8;
 use super::lanes_x86::{self, Lanes};
 use super::sweep::Kernel;
@@ -185,7 +185,7 @@ impl Kernel for Bytes {
         lanes_x86::tile::<Acc16, NV, R, C>(a, groups, panel, None)
     }
 
-    /// With AVX2 compares ([`super::cols_avx2_x86`]).
+    /// With AVX2 compares ([`super::cols_x86`]).
     #[inline(always)]
     fn offer_tile_cols<const R: usize, const C: usize>(
         s: &[[i32; C]; R],
@@ -195,7 +195,7 @@ impl Kernel for Bytes {
     ) {
         // SAFETY: only reached from `sweep` (AVX2 checked), into which it
         // is inlined.
-        unsafe { cols_avx2_x86::offer::<Self, R, C>(s, best, idx, i0) }
+        unsafe { cols_x86::offer::<Self, R, C>(s, best, idx, i0) }
     }
 
     /// Only through the checked entry point; never compiled without it.

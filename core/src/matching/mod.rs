@@ -20,7 +20,7 @@ mod avx2_x86;
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 mod avx_f32_x86;
 #[cfg(target_arch = "x86_64")]
-mod cols_avx2_x86;
+mod cols_x86;
 mod config;
 mod kernel_f32;
 mod kernel_i8;
