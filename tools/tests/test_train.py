@@ -228,3 +228,26 @@ def test_bf16_autocast_only_where_the_cpu_has_native_bf16():
     assert cpu_has_fast_bf16("flags\t: avx2 avx512f avx512_bf16\n")
     assert not cpu_has_fast_bf16("model name\t: AMD EPYC\nflags\t\t: fpu sse2 avx avx2 fma\n")
     assert not cpu_has_fast_bf16("")
+
+
+def test_train_only_freezes_the_rest_with_its_batchnorm_statistics():
+    from tools.liftfeat.model import LiftFeat
+    from tools.train.train import freeze_others, parse_modules
+
+    model = LiftFeat()
+    frozen = freeze_others(model, parse_modules("depth_head, feature_boost"))
+    names = {n for n, m in model.named_children() if m not in frozen}
+    assert names == {"depth_head", "feature_boost"}
+    assert all(q.requires_grad == n.startswith(("depth_head.", "feature_boost."))
+               for n, q in model.named_parameters())
+    stats = {k: v.clone() for k, v in model.keypoint_head.state_dict().items()}
+    model.train()
+    for m in frozen:
+        m.eval()
+    with torch.no_grad():
+        model(torch.rand(2, 1, 64, 64))
+    after = model.keypoint_head.state_dict()
+    assert all(torch.equal(stats[k], after[k]) for k in stats)
+    assert freeze_others(LiftFeat(), ()) == []
+    with pytest.raises(SystemExit, match="no module"):
+        freeze_others(LiftFeat(), ("depth_heads",))

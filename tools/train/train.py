@@ -85,6 +85,29 @@ def parse_weights(text: str) -> LossWeights:
     return LossWeights(**values)
 
 
+def parse_modules(text: str) -> tuple[str, ...]:
+    """Top-level module names from "a,b" (checked against the model in `freeze_others`)."""
+    return tuple(n.strip() for n in text.split(",") if n.strip())
+
+
+def freeze_others(model: torch.nn.Module, names: tuple[str, ...]) -> list[torch.nn.Module]:
+    """Freezes every top-level module not in `names` (all train when empty).
+
+    Returns the frozen modules, which the caller keeps in eval mode so that
+    their BatchNorm running statistics stay as loaded.
+    """
+    if not names:
+        return []
+    children = dict(model.named_children())
+    unknown = sorted(set(names) - set(children))
+    if unknown:
+        raise SystemExit(f"--train-only: no module {unknown}; modules: {sorted(children)}")
+    frozen = [m for n, m in children.items() if n not in names]
+    for m in frozen:
+        m.requires_grad_(False)
+    return frozen
+
+
 def parse_args(argv=None) -> argparse.Namespace:
     """Command-line arguments."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -121,6 +144,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--depth-dir", type=Path,
                    help="images with .npy depth maps (layout: tools/train/depth_pairs.py)")
     p.add_argument("--depth-pairs", type=int, default=2, help="pairs from --depth-dir per batch")
+    p.add_argument("--train-only", type=parse_modules, default=(),
+                   help="train only these top-level modules, e.g. depth_head,feature_boost; the rest "
+                        "is frozen, its BatchNorm statistics included (default: everything)")
     p.add_argument("--heldout-pairs", type=int, default=HELDOUT_PAIRS)
     p.add_argument("--heldout-crop", type=int, default=HELDOUT_CROP)
     args = p.parse_args(argv)
@@ -235,7 +261,9 @@ def main(argv=None) -> None:
     held = heldout_pairs(photos.heldout, args.heldout_pairs, args.heldout_crop)
     teacher = XFeatTeacher()
     model = LiftFeat().to(memory_format=torch.channels_last)
-    opt = torch.optim.Adam(model.parameters(), lr=args.lr)
+    frozen = freeze_others(model, args.train_only)
+    trainable = [q for q in model.parameters() if q.requires_grad]
+    opt = torch.optim.Adam(trainable, lr=args.lr)
     step, best = 0, -1.0
     last = args.out / "last.pth"
     if args.resume and last.exists():
@@ -269,6 +297,8 @@ def main(argv=None) -> None:
         for g in opt.param_groups:
             g["lr"] = learning_rate(args.lr, step, args.lr_decay_steps)
         model.train()
+        for m in frozen:
+            m.eval()
         gen.manual_seed(step_seed(args.seed, step))
         batch = make_batch(photos.train, args.seed, step, args.batch, args.crop)
         if args.rendered_pairs or depth_count:
@@ -277,7 +307,7 @@ def main(argv=None) -> None:
         total, parts = batch_losses(model, teacher, batch, gen, weights, bf16, labeler)
         opt.zero_grad(set_to_none=True)
         total.backward()
-        gnorm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), GRAD_CLIP))
+        gnorm = float(torch.nn.utils.clip_grad_norm_(trainable, GRAD_CLIP))
         opt.step()
         step += 1
         bar.update(1)
