@@ -43,3 +43,15 @@ def test_fold_rejects_bad_parameters(scale, offset):
     with pytest.raises(ValueError):
         calibrate.fold(m, scale, offset)
     assert torch.equal(m.keypoint_head.bn.weight, w)
+
+
+def test_fixed_folds_the_given_values_without_a_search(tmp_path):
+    src, out = tmp_path / "in.pth", tmp_path / "out.pth"
+    m = _model()
+    torch.save(m.state_dict(), src)
+    assert calibrate.main(["--checkpoint", str(src), "--out", str(out), "--fixed", "6,-2"]) == 0
+    calibrate.fold(m, 6.0, -2.0)
+    got = torch.load(out, weights_only=True)
+    assert all(torch.equal(got[k], v) for k, v in m.state_dict().items())
+    with pytest.raises(SystemExit):
+        calibrate.main(["--checkpoint", str(src), "--out", str(out), "--fixed", "6"])

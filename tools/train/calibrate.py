@@ -108,6 +108,15 @@ def homography_score(cache, pairs, scale: float, none_offset: float) -> dict:
     return {**acc, "mean_acc": float(np.mean(list(acc.values()))), "matches_mean": float(np.mean(counts))}
 
 
+def _pair(text: str) -> tuple[float, float]:
+    """(scale, offset) from "a,b"."""
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"need SCALE,OFFSET, got {text!r}") from err
+    return a, b
+
+
 def main(argv=None) -> int:
     """Entry point; returns the process status."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -116,10 +125,18 @@ def main(argv=None) -> int:
     p.add_argument("--images", type=Path, default=DEFAULT_IMAGE_DIR)
     p.add_argument("--pairs", type=int, default=CALIBRATION_PAIRS)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--fixed", type=_pair, metavar="SCALE,OFFSET",
+                   help="fold these values without a search, e.g. those of the weights a "
+                        "--train-only run started from, whose keypoint head it left untouched")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(1)
     model = load_checkpoint(args.checkpoint)
+    if args.fixed is not None:
+        fold(model, *args.fixed)
+        checkpoint.save_weights(args.out, model)
+        print(json.dumps({"chosen_scale": args.fixed[0], "chosen_none_offset": args.fixed[1], "searched": False}))
+        return 0
     photos = load_photos(args.images)
     pairs = heldout_pairs(photos.train, args.pairs, CALIBRATION_CROP, seed=CALIBRATION_SEED)
     cache = [(_features(model, _to8(q.img1)), _features(model, _to8(q.img2))) for q in pairs]
