@@ -22,7 +22,7 @@ use core::arch::x86_64::{
 use super::cols_x86;
 use super::kernel_i8::I8;
 use super::lanes_x86::{self, Lanes};
-use super::sweep::Kernel;
+use super::sweep::{self, Kernel};
 use super::tiled::{self, RowWords, MAX_COL_TILE};
 use super::workspace::Split;
 
@@ -75,47 +75,8 @@ unsafe fn sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
 struct Avx2;
 
 impl Kernel for Avx2 {
-    type Elem = i8;
-    type Score = i32;
-    const WORST: i32 = I8::WORST;
-    const UNIT: f32 = I8::UNIT;
-    const BLOCK_BYTES: usize = I8::BLOCK_BYTES;
-    const K_PER_WORD: usize = I8::K_PER_WORD;
-
-    #[inline(always)]
-    fn to_word(s: i32) -> u32 {
-        I8::to_word(s)
-    }
-
-    #[inline(always)]
-    fn from_word(w: u32) -> i32 {
-        I8::from_word(w)
-    }
-
-    #[inline(always)]
-    fn score_f32(s: i32) -> f32 {
-        I8::score_f32(s)
-    }
-
-    #[inline(always)]
-    fn dot_fixed<const D: usize>(a: &[i8; D], b: &[i8; D]) -> i32 {
-        I8::dot_fixed(a, b)
-    }
-
-    #[inline(always)]
-    fn dot(a: &[i8], b: &[i8]) -> i32 {
-        I8::dot(a, b)
-    }
-
-    #[inline(always)]
-    fn pack(col: &[i8], g: usize) -> u32 {
-        I8::pack(col, g)
-    }
-
-    #[inline(always)]
-    fn pack_row(row: &[i8], groups: usize, out: &mut RowWords) {
-        I8::pack_row(row, groups, out)
-    }
+    sweep::scores_of!(I8);
+    sweep::packing_of!(I8);
 
     /// One `vpmaddwd` + `vpaddd` per row, panel vector and word group; any
     /// other tile shape goes to [`I8`]'s portable tile.

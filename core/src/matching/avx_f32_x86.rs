@@ -13,7 +13,7 @@
 
 use super::cols_x86;
 use super::kernel_f32::F32;
-use super::sweep::Kernel;
+use super::sweep::{self, Kernel};
 use super::tiled::{self, RowWords, MAX_COL_TILE};
 use super::workspace::Split;
 
@@ -62,42 +62,8 @@ unsafe fn sweep(a: &[f32], b: &[f32], dim: usize, ws: &mut Split<'_>) {
 struct Avx;
 
 impl Kernel for Avx {
-    type Elem = f32;
-    type Score = f32;
-    const WORST: f32 = F32::WORST;
-    const UNIT: f32 = F32::UNIT;
-    const BLOCK_BYTES: usize = F32::BLOCK_BYTES;
-    const K_PER_WORD: usize = F32::K_PER_WORD;
-
-    #[inline(always)]
-    fn to_word(s: f32) -> u32 {
-        F32::to_word(s)
-    }
-
-    #[inline(always)]
-    fn from_word(w: u32) -> f32 {
-        F32::from_word(w)
-    }
-
-    #[inline(always)]
-    fn score_f32(s: f32) -> f32 {
-        F32::score_f32(s)
-    }
-
-    #[inline(always)]
-    fn dot_fixed<const D: usize>(a: &[f32; D], b: &[f32; D]) -> f32 {
-        F32::dot_fixed(a, b)
-    }
-
-    #[inline(always)]
-    fn dot(a: &[f32], b: &[f32]) -> f32 {
-        F32::dot(a, b)
-    }
-
-    #[inline(always)]
-    fn pack(col: &[f32], g: usize) -> u32 {
-        F32::pack(col, g)
-    }
+    sweep::scores_of!(F32);
+    sweep::packing_of!(F32);
 
     #[inline(always)]
     fn tile<const R: usize, const C: usize>(

@@ -13,6 +13,65 @@ use super::tiled::{self, RowWords};
 use super::workspace::Split;
 use crate::DESCRIPTOR_DIM;
 
+/// Inside an `impl Kernel` block: the score half of [`Kernel`] (element
+/// and score types, `WORST`, `UNIT`, `BLOCK_BYTES`, the word conversions and
+/// the scalar dot products) taken from the kernel `$base`, for a SIMD
+/// variant that differs from it only in packing, tiles and column update.
+macro_rules! scores_of {
+    ($base:ty) => {
+        type Elem = <$base as Kernel>::Elem;
+        type Score = <$base as Kernel>::Score;
+        const WORST: Self::Score = <$base as Kernel>::WORST;
+        const UNIT: f32 = <$base as Kernel>::UNIT;
+        const BLOCK_BYTES: usize = <$base as Kernel>::BLOCK_BYTES;
+
+        #[inline(always)]
+        fn to_word(s: Self::Score) -> u32 {
+            <$base as Kernel>::to_word(s)
+        }
+
+        #[inline(always)]
+        fn from_word(w: u32) -> Self::Score {
+            <$base as Kernel>::from_word(w)
+        }
+
+        #[inline(always)]
+        fn score_f32(s: Self::Score) -> f32 {
+            <$base as Kernel>::score_f32(s)
+        }
+
+        #[inline(always)]
+        fn dot_fixed<const D: usize>(a: &[Self::Elem; D], b: &[Self::Elem; D]) -> Self::Score {
+            <$base as Kernel>::dot_fixed(a, b)
+        }
+
+        #[inline(always)]
+        fn dot(a: &[Self::Elem], b: &[Self::Elem]) -> Self::Score {
+            <$base as Kernel>::dot(a, b)
+        }
+    };
+}
+pub(super) use scores_of;
+
+/// Inside an `impl Kernel` block: `$base`'s panel packing (`K_PER_WORD`,
+/// `pack`, `pack_row`), for a variant that keeps its word layout.
+macro_rules! packing_of {
+    ($base:ty) => {
+        const K_PER_WORD: usize = <$base as Kernel>::K_PER_WORD;
+
+        #[inline(always)]
+        fn pack(col: &[Self::Elem], g: usize) -> u32 {
+            <$base as Kernel>::pack(col, g)
+        }
+
+        #[inline(always)]
+        fn pack_row(row: &[Self::Elem], groups: usize, out: &mut RowWords) {
+            <$base as Kernel>::pack_row(row, groups, out)
+        }
+    };
+}
+pub(super) use packing_of;
+
 /// Index stored for "no candidate yet".
 pub(crate) const NO_MATCH: u32 = u32::MAX;
 

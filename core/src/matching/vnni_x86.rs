@@ -22,7 +22,7 @@ use core::arch::x86_64::{
 
 use super::kernel_i8::I8;
 use super::lanes_x86::{self, Lanes};
-use super::sweep::Kernel;
+use super::sweep::{self, Kernel};
 use super::tiled::{self, RowWords, MAX_COL_TILE};
 use super::workspace::Split;
 
@@ -93,39 +93,10 @@ fn word(bytes: [u8; BYTES]) -> u32 {
 struct Vnni;
 
 impl Kernel for Vnni {
-    type Elem = i8;
-    type Score = i32;
-    const WORST: i32 = I8::WORST;
-    const UNIT: f32 = I8::UNIT;
-    const BLOCK_BYTES: usize = I8::BLOCK_BYTES;
+    sweep::scores_of!(I8);
     const K_PER_WORD: usize = BYTES;
     /// The accumulator start `-BIAS * sum(b)`.
     const EXTRA_GROUPS: usize = 1;
-
-    #[inline(always)]
-    fn to_word(s: i32) -> u32 {
-        I8::to_word(s)
-    }
-
-    #[inline(always)]
-    fn from_word(w: u32) -> i32 {
-        I8::from_word(w)
-    }
-
-    #[inline(always)]
-    fn score_f32(s: i32) -> f32 {
-        I8::score_f32(s)
-    }
-
-    #[inline(always)]
-    fn dot_fixed<const D: usize>(a: &[i8; D], b: &[i8; D]) -> i32 {
-        I8::dot_fixed(a, b)
-    }
-
-    #[inline(always)]
-    fn dot(a: &[i8], b: &[i8]) -> i32 {
-        I8::dot(a, b)
-    }
 
     /// Components `4 g..4 g + 4` as signed bytes (zero past the end); the
     /// word after the last data word is `-BIAS * sum(col)`.
