@@ -14,14 +14,9 @@
 //! [`I8`]'s: only the tile differs.
 #![allow(unsafe_code)]
 
-use core::arch::x86_64::{
-    __m256i, _mm256_add_epi32, _mm256_loadu_si256, _mm256_madd_epi16, _mm256_set1_epi32,
-    _mm256_setzero_si256, _mm256_storeu_si256,
-};
-
 use super::cols_x86;
 use super::kernel_i8::I8;
-use super::lanes_x86::{self, Lanes};
+use super::lanes_x86::{self, Ymm};
 use super::sweep::{self, Kernel};
 use super::tiled::{self, RowWords, MAX_COL_TILE};
 use super::workspace::Split;
@@ -110,53 +105,5 @@ impl Kernel for Avx2 {
         if !try_sweep(a, b, dim, ws) {
             I8::sweep_tiled(a, b, dim, ws);
         }
-    }
-}
-
-/// A 256-bit vector of eight `i32` lanes.
-#[derive(Clone, Copy)]
-struct Ymm(__m256i);
-
-impl Lanes for Ymm {
-    const W: usize = LANES;
-
-    #[inline(always)]
-    fn zero() -> Self {
-        // SAFETY: only reached from `sweep`, compiled for AVX2, which the
-        // caller of `sweep` has checked (the `Avx2` kernel is private to it).
-        Ymm(unsafe { _mm256_setzero_si256() })
-    }
-
-    #[inline(always)]
-    fn splat(w: u32) -> Self {
-        // SAFETY: only reached from `sweep` (AVX2 checked).
-        Ymm(unsafe { _mm256_set1_epi32(w as i32) })
-    }
-
-    #[inline(always)]
-    fn load(x: &[u32]) -> Self {
-        let Ok(x) = <&[u32; LANES]>::try_from(x) else {
-            return Self::zero();
-        };
-        // SAFETY: `x` is 32 readable bytes and the load has no alignment
-        // requirement; only reached from `sweep` (AVX2 checked).
-        Ymm(unsafe { _mm256_loadu_si256(x.as_ptr().cast()) })
-    }
-
-    /// `self + a0 * b0 + a1 * b1` per lane, on the `i16` halves of each word.
-    #[inline(always)]
-    fn mac(self, a: Self, b: Self) -> Self {
-        // SAFETY: only reached from `sweep` (AVX2 checked).
-        Ymm(unsafe { _mm256_add_epi32(self.0, _mm256_madd_epi16(a.0, b.0)) })
-    }
-
-    #[inline(always)]
-    fn store(self, out: &mut [i32]) {
-        let Ok(out) = <&mut [i32; LANES]>::try_from(out) else {
-            return;
-        };
-        // SAFETY: `out` is 32 writable bytes and the store has no alignment
-        // requirement; only reached from `sweep` (AVX2 checked).
-        unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), self.0) }
     }
 }

@@ -1,9 +1,19 @@
 //! The int8 register tile shared by the x86-64 kernels ([`super::madd_x86`],
-//! [`super::avx2_x86`], [`super::vnni_x86`]): `R` rows by `NV` vectors of 32-bit lanes, one
-//! broadcast row word multiply-added into each accumulator per word group.
-//! Each kernel supplies its vector type and its multiply-add.
+//! [`super::avx2_x86`], [`super::maddubs_x86`], [`super::vnni_x86`]): `R` rows by `NV`
+//! vectors of 32-bit lanes, one broadcast row word multiply-added into each
+//! accumulator per word group. Each kernel supplies its vector type and its
+//! multiply-add; [`Ymm`] is the AVX2 one.
+#![allow(unsafe_code)]
+
+use core::arch::x86_64::{
+    __m256i, _mm256_add_epi32, _mm256_loadu_si256, _mm256_madd_epi16, _mm256_set1_epi32,
+    _mm256_setzero_si256, _mm256_storeu_si256,
+};
 
 use super::tiled::{RowWords, PANEL_GROUPS};
+
+/// 32-bit lanes of a 256-bit vector.
+const YMM_LANES: usize = 8;
 
 /// One vector of 32-bit lanes and the operations the tile needs. Every
 /// method is `#[inline(always)]` in its impl. Its intrinsics are sound
@@ -62,4 +72,56 @@ pub(super) fn tile<V: Lanes, const NV: usize, const R: usize, const C: usize>(
         }
     }
     out
+}
+
+/// A 256-bit vector of eight `i32` lanes, multiply-added with `vpmaddwd`:
+/// the vector of [`super::avx2_x86`]'s tile, whose zero, splat and load
+/// [`super::maddubs_x86`] reuses. Only reached from those kernels' checked
+/// AVX2 entry points.
+#[derive(Clone, Copy)]
+pub(super) struct Ymm(pub(super) __m256i);
+
+impl Lanes for Ymm {
+    const W: usize = YMM_LANES;
+
+    #[inline(always)]
+    fn zero() -> Self {
+        // SAFETY: only reached from `sweep`, compiled for AVX2, which the
+        // caller of `sweep` has checked (the kernels using `Ymm` are
+        // private to their modules).
+        Ymm(unsafe { _mm256_setzero_si256() })
+    }
+
+    #[inline(always)]
+    fn splat(w: u32) -> Self {
+        // SAFETY: only reached from `sweep` (AVX2 checked).
+        Ymm(unsafe { _mm256_set1_epi32(w as i32) })
+    }
+
+    #[inline(always)]
+    fn load(x: &[u32]) -> Self {
+        let Ok(x) = <&[u32; YMM_LANES]>::try_from(x) else {
+            return Self::zero();
+        };
+        // SAFETY: `x` is 32 readable bytes and the load has no alignment
+        // requirement; only reached from `sweep` (AVX2 checked).
+        Ymm(unsafe { _mm256_loadu_si256(x.as_ptr().cast()) })
+    }
+
+    /// `self + a0 * b0 + a1 * b1` per lane, on the `i16` halves of each word.
+    #[inline(always)]
+    fn mac(self, a: Self, b: Self) -> Self {
+        // SAFETY: only reached from `sweep` (AVX2 checked).
+        Ymm(unsafe { _mm256_add_epi32(self.0, _mm256_madd_epi16(a.0, b.0)) })
+    }
+
+    #[inline(always)]
+    fn store(self, out: &mut [i32]) {
+        let Ok(out) = <&mut [i32; YMM_LANES]>::try_from(out) else {
+            return;
+        };
+        // SAFETY: `out` is 32 writable bytes and the store has no alignment
+        // requirement; only reached from `sweep` (AVX2 checked).
+        unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), self.0) }
+    }
 }

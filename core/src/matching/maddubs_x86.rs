@@ -22,14 +22,13 @@
 #![allow(unsafe_code)]
 
 use core::arch::x86_64::{
-    __m256i, _mm256_abs_epi8, _mm256_add_epi16, _mm256_add_epi32, _mm256_loadu_si256,
-    _mm256_maddubs_epi16, _mm256_set1_epi32, _mm256_setzero_si256, _mm256_sign_epi8,
+    _mm256_abs_epi8, _mm256_add_epi16, _mm256_add_epi32, _mm256_maddubs_epi16, _mm256_sign_epi8,
     _mm256_slli_epi32, _mm256_srai_epi32, _mm256_storeu_si256,
 };
 
 use super::cols_x86;
 use super::kernel_i8::I8;
-use super::lanes_x86::{self, Lanes};
+use super::lanes_x86::{self, Lanes, Ymm};
 use super::sweep::{self, Kernel};
 use super::tiled::{self, RowWords, MAX_COL_TILE, PANEL_GROUPS};
 use super::workspace::Split;
@@ -199,45 +198,39 @@ fn portable<const R: usize, const C: usize>(
     acc
 }
 
-/// A 256-bit vector of sixteen `i16` partial sums, two per 32-bit lane.
+/// A 256-bit vector of sixteen `i16` partial sums, two per 32-bit lane;
+/// zero, splat and load are [`Ymm`]'s.
 #[derive(Clone, Copy)]
-struct Acc16(__m256i);
+struct Acc16(Ymm);
 
 impl Lanes for Acc16 {
-    const W: usize = LANES;
+    const W: usize = Ymm::W;
 
     #[inline(always)]
     fn zero() -> Self {
-        // SAFETY: only reached from `sweep`, compiled for AVX2, which the
-        // caller of `sweep` has checked (the `Bytes` kernel is private to it).
-        Acc16(unsafe { _mm256_setzero_si256() })
+        Acc16(Ymm::zero())
     }
 
     #[inline(always)]
     fn splat(w: u32) -> Self {
-        // SAFETY: only reached from `sweep` (AVX2 checked).
-        Acc16(unsafe { _mm256_set1_epi32(w as i32) })
+        Acc16(Ymm::splat(w))
     }
 
     #[inline(always)]
     fn load(x: &[u32]) -> Self {
-        let Ok(x) = <&[u32; LANES]>::try_from(x) else {
-            return Self::zero();
-        };
-        // SAFETY: `x` is 32 readable bytes and the load has no alignment
-        // requirement; only reached from `sweep` (AVX2 checked).
-        Acc16(unsafe { _mm256_loadu_si256(x.as_ptr().cast()) })
+        Acc16(Ymm::load(x))
     }
 
     /// `self + (x0 y0 + x1 y1, x2 y2 + x3 y3)` per lane, in `i16` halves
     /// (`a` the broadcast row word, `b` the panel vector).
     #[inline(always)]
     fn mac(self, a: Self, b: Self) -> Self {
+        let (acc, a, b) = (self.0 .0, a.0 .0, b.0 .0);
         // SAFETY: only reached from `sweep` (AVX2 checked).
-        Acc16(unsafe {
-            let products = _mm256_maddubs_epi16(_mm256_abs_epi8(a.0), _mm256_sign_epi8(b.0, a.0));
-            _mm256_add_epi16(self.0, products)
-        })
+        Acc16(Ymm(unsafe {
+            let products = _mm256_maddubs_epi16(_mm256_abs_epi8(a), _mm256_sign_epi8(b, a));
+            _mm256_add_epi16(acc, products)
+        }))
     }
 
     /// Each lane's two `i16` halves, sign-extended and added.
@@ -249,8 +242,8 @@ impl Lanes for Acc16 {
         // SAFETY: `out` is 32 writable bytes and the store has no alignment
         // requirement; only reached from `sweep` (AVX2 checked).
         unsafe {
-            let lo = _mm256_srai_epi32::<HALF_BITS>(_mm256_slli_epi32::<HALF_BITS>(self.0));
-            let hi = _mm256_srai_epi32::<HALF_BITS>(self.0);
+            let lo = _mm256_srai_epi32::<HALF_BITS>(_mm256_slli_epi32::<HALF_BITS>(self.0 .0));
+            let hi = _mm256_srai_epi32::<HALF_BITS>(self.0 .0);
             _mm256_storeu_si256(out.as_mut_ptr().cast(), _mm256_add_epi32(lo, hi));
         }
     }
