@@ -251,3 +251,13 @@ def test_train_only_freezes_the_rest_with_its_batchnorm_statistics():
     assert freeze_others(LiftFeat(), ()) == []
     with pytest.raises(SystemExit, match="no module"):
         freeze_others(LiftFeat(), ("depth_heads",))
+
+
+def test_homography_precision_counts_matches_within_3px_of_the_true_h():
+    from tools.train.eval import homography_precision
+
+    h = np.array([[1.0, 0, 10], [0, 1.0, -5], [0, 0, 1.0]])
+    p1 = np.array([[0.0, 0], [20, 30], [40, 10], [5, 5]])
+    p2 = p1 + [10, -5] + np.array([[0.0, 0], [2.9, 0], [0, 3.1], [30, 0]])
+    assert homography_precision(p1, p2, h) == 0.5
+    assert homography_precision(p1[:0], p2[:0], h) == 0.0

@@ -5,7 +5,8 @@
 Reports (1) MNN accuracy of the dense 1/8 cells on the held-out synthetic
 pairs (photos never used for training crops), for our lifted and raw
 descriptors and for XFeat's dense descriptors; (2) homography accuracy at
-3/5/7 px (mean corner error, cv2.findHomography with USAC_MAGSAC, 3 px) on
+3/5/7 px (mean corner error, cv2.findHomography with USAC_MAGSAC, 3 px),
+with the match precision (matches within 3 px of the true H), on
 the held-out synthetic pairs (labelled synthetic) and, if data/eval/ exists,
 on graf1->graf3, Suzanne2->Suzanne1 and vismatch original->warped; (3)
 relative pose (essential matrix, USAC_MAGSAC) on the 12 OAK-D pairs (AUC
@@ -50,6 +51,8 @@ VISMATCH_DATA = "vismatch/vismatch/assets/example_test"
 THRESHOLDS = (3, 5, 7)
 #: Reprojection threshold of the robust estimator (pixels).
 RANSAC_PX = 3.0
+#: Distance (pixels) under the true H within which a homography match is correct.
+MATCH_PX = 3.0
 #: Minimum matches for a homography.
 MIN_MATCHES = 4
 #: Suzanne intrinsics and camera rotations (DATA.md).
@@ -73,16 +76,30 @@ def corner_error(h_est, h_gt, hw) -> float:
     return float(np.linalg.norm(a - b, axis=2).mean())
 
 
-def estimate(extractor, img1, img2):
-    """Matches and robust homography img1 -> img2 (None when it fails)."""
+def homography_precision(p1: np.ndarray, p2: np.ndarray, h_gt: np.ndarray) -> float:
+    """Fraction of matches p1 -> p2 within MATCH_PX of p1 mapped by the true H (0 for none).
+
+    Unlike the corner error it involves no robust estimator, so it moves
+    only with the matches themselves.
+    """
+    if len(p1) == 0:
+        return 0.0
+    mapped = cv2.perspectiveTransform(p1.reshape(-1, 1, 2).astype(np.float64), h_gt).reshape(-1, 2)
+    return float((np.linalg.norm(mapped - p2, axis=1) <= MATCH_PX).mean())
+
+
+def estimate(extractor, img1, img2, h_gt=None):
+    """Robust homography img1 -> img2 (None when it fails), the match count and,
+    given the true `h_gt`, the match precision (else NaN)."""
     k1, d1 = extractor(img1)
     k2, d2 = extractor(img2)
     pairs = match(d1, d2)
+    p1, p2 = k1[pairs[:, 0]].astype(np.float64), k2[pairs[:, 1]].astype(np.float64)
+    prec = homography_precision(p1, p2, h_gt) if h_gt is not None else float("nan")
     if len(pairs) < MIN_MATCHES:
-        return None, len(pairs)
-    h, _ = cv2.findHomography(k1[pairs[:, 0]].astype(np.float64), k2[pairs[:, 1]].astype(np.float64),
-                              cv2.USAC_MAGSAC, RANSAC_PX)
-    return h, len(pairs)
+        return None, len(pairs), prec
+    h, _ = cv2.findHomography(p1, p2, cv2.USAC_MAGSAC, RANSAC_PX)
+    return h, len(pairs), prec
 
 
 def real_pairs(root: Path) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
@@ -171,13 +188,15 @@ def main(argv=None) -> None:
     for set_name, items in sets.items():
         res["homography"][set_name] = {}
         for m_name, ext in methods.items():
-            errs, nm = [], []
+            errs, nm, prec = [], [], []
             for _, a, b, h in items:
-                h_est, n = estimate(ext, a, b)
+                h_est, n, q = estimate(ext, a, b, h)
                 errs.append(corner_error(h_est, h, a.shape[:2]))
                 nm.append(n)
+                prec.append(q)
             res["homography"][set_name][m_name] = {"corner_error_median": float(np.median(errs)),
-                                                   "matches_mean": float(np.mean(nm)), **accuracy(errs)}
+                                                   "matches_mean": float(np.mean(nm)),
+                                                   "match_precision": float(np.mean(prec)), **accuracy(errs)}
     stereo = stereo_pairs(args.eval_dir)
     if stereo:
         res["pose"] = {}
@@ -228,12 +247,12 @@ def motorcycle_normal_error(model, root: Path) -> float | None:
 
 def print_table(res: dict) -> None:
     """Markdown table of the homography results."""
-    print("\n| pairs | method | acc@3 | acc@5 | acc@7 | median corner err (px) | matches |")
-    print("|---|---|---|---|---|---|---|")
+    print("\n| pairs | method | acc@3 | acc@5 | acc@7 | median corner err (px) | matches | match prec. |")
+    print("|---|---|---|---|---|---|---|---|")
     for s, ms in res["homography"].items():
         for m, r in ms.items():
             print(f"| {s} | {m} | {r['@3px']:.2f} | {r['@5px']:.2f} | {r['@7px']:.2f} | "
-                  f"{r['corner_error_median']:.1f} | {r['matches_mean']:.0f} |")
+                  f"{r['corner_error_median']:.1f} | {r['matches_mean']:.0f} | {r['match_precision']:.3f} |")
     if "pose" in res:
         print("\n| method | OAK-D AUC@5 | AUC@10 | AUC@20 | OAK-D median err (deg) | OAK-D match prec. "
               "| motorcycle err (deg) | motorcycle match prec. |")
