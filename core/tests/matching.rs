@@ -202,6 +202,29 @@ fn nan_never_wins() {
 }
 
 #[test]
+fn nan_rows_at_tile_starts_do_not_hide_the_rows_after_them() {
+    // 12 rows, 32 columns: rows 0, 4 and 8 (the first row of each 4-row
+    // register tile) are NaN; the rows after them must still win columns.
+    let (n, m, dim) = (12, 32, 2);
+    let mut state = 0x2468_ace1u32;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        f32::from((state % 7) as u8) - 3.0
+    };
+    let mut a: Vec<f32> = (0..n * dim).map(|_| next()).collect();
+    for r in [0, 4, 8] {
+        a[r * dim] = f32::NAN;
+    }
+    let b: Vec<f32> = (0..m * dim).map(|_| next()).collect();
+    let cfg = MatchConfig::default();
+    let got = run_f32(&a, &b, dim, &cfg);
+    assert!(!got.is_empty());
+    assert_eq!(got, naive(&sim_f32(&a, &b, dim), &cfg));
+}
+
+#[test]
 fn empty_sides_and_unequal_sizes() {
     let cfg = MatchConfig::default();
     assert!(run_f32(&[], &[1.0, 0.0], 2, &cfg).is_empty());

@@ -12,7 +12,7 @@
 use core::arch::x86_64::{
     __m256, __m256i, _mm256_blendv_epi8, _mm256_blendv_ps, _mm256_castsi256_ps, _mm256_cmp_ps,
     _mm256_cmpgt_epi32, _mm256_loadu_ps, _mm256_loadu_si256, _mm256_max_epi32, _mm256_set1_epi32,
-    _mm256_storeu_ps, _mm256_storeu_si256, _CMP_GT_OQ,
+    _mm256_set1_ps, _mm256_storeu_ps, _mm256_storeu_si256, _CMP_GT_OQ, _CMP_ORD_Q,
 };
 
 use super::sweep::Kernel;
@@ -42,6 +42,12 @@ pub(super) trait Gt8: Copy {
     unsafe fn gt(x: Self::V, y: Self::V) -> Self::V;
     /// `y` where `mask` is set, else `x`.
     unsafe fn blend(x: Self::V, y: Self::V, mask: Self::V) -> Self::V;
+    /// A tile's first row as the start of its reduction: as it is, or with
+    /// every lane that can never win (an f32 NaN) made the worst score, so
+    /// that the rows after it still compete.
+    unsafe fn first(x: Self::V) -> Self::V {
+        x
+    }
     /// The greater of `x` and `y` per lane, where `mask = gt(y, x)`.
     unsafe fn top(x: Self::V, y: Self::V, mask: Self::V) -> Self::V {
         Self::blend(x, y, mask)
@@ -112,6 +118,16 @@ impl Gt8 for f32 {
     unsafe fn blend(x: __m256, y: __m256, mask: __m256) -> __m256 {
         _mm256_blendv_ps(x, y, mask)
     }
+
+    /// NaN lanes become `-inf`, which, like NaN, never beats a stored best.
+    #[inline(always)]
+    unsafe fn first(x: __m256) -> __m256 {
+        _mm256_blendv_ps(
+            _mm256_set1_ps(f32::NEG_INFINITY),
+            x,
+            _mm256_cmp_ps::<_CMP_ORD_Q>(x, x),
+        )
+    }
 }
 
 /// Lanes `v * 8..` of `x`, as `S`'s vector.
@@ -153,7 +169,7 @@ unsafe fn offer_tile_cols<S: Gt8, const R: usize, const C: usize>(
         return false;
     }
     for v in 0..C / LANES {
-        let mut top = load::<S, S>(&s[0], v);
+        let mut top = S::first(load::<S, S>(&s[0], v));
         let mut row = S::splat(i0 as u32);
         for (r, srow) in s.iter().enumerate().skip(1) {
             let x = load::<S, S>(srow, v);
