@@ -6,8 +6,8 @@
 //! registers (rows in ascending order, a strictly greater score wins, so
 //! ties keep the lowest row, as in the portable form; an f32 NaN never
 //! wins, its compares being false, and one in the first row is made `-inf`
-//! so that it does not block the rows after it), and each column vector meets its
-//! stored best once.
+//! so that it does not block the rows after it), and each column vector
+//! meets its stored best once.
 #![allow(unsafe_code)]
 
 use core::arch::x86_64::{
