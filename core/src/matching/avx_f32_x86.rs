@@ -74,17 +74,7 @@ impl Kernel for Avx {
         F32::tile::<R, C>(a, groups, panel)
     }
 
-    #[inline(always)]
-    fn offer_tile_cols<const R: usize, const C: usize>(
-        s: &[[f32; C]; R],
-        best: &mut [u32; C],
-        idx: &mut [u32; C],
-        i0: usize,
-    ) {
-        // SAFETY: only reached from `sweep` (AVX checked), into which it is
-        // inlined; the f32 compares need AVX only.
-        unsafe { cols_x86::offer::<Self, R, C>(s, best, idx, i0) }
-    }
+    cols_x86::vector_cols!();
 
     /// Only through the checked entry point.
     fn sweep_tiled(a: &[f32], b: &[f32], dim: usize, ws: &mut Split<'_>) {

@@ -203,8 +203,28 @@ pub(super) unsafe fn offer<K, const R: usize, const C: usize>(
     K::Score: Gt8,
 {
     if !offer_tile_cols(s, best, idx, i0) {
-        for (r, srow) in s.iter().enumerate() {
-            tiled::offer_cols::<K>(srow, best, idx, i0 + r);
-        }
+        tiled::offer_rows::<K, R, C>(s, best, idx, i0);
     }
 }
+
+/// Inside the `impl Kernel` of a kernel private to its module whose only
+/// caller is its checked `#[target_feature]` entry point (AVX for `f32`
+/// scores, AVX2 for `i32`): [`Kernel::offer_tile_cols`] through [`offer`].
+macro_rules! vector_cols {
+    () => {
+        /// With 256-bit compares and blends ([`super::cols_x86`]).
+        #[inline(always)]
+        fn offer_tile_cols<const R: usize, const C: usize>(
+            s: &[[Self::Score; C]; R],
+            best: &mut [u32; C],
+            idx: &mut [u32; C],
+            i0: usize,
+        ) {
+            // SAFETY: only reached from the kernel's checked entry point,
+            // into which it is inlined, and that enables the instruction
+            // set of `Self::Score`'s `Gt8` impl.
+            unsafe { super::cols_x86::offer::<Self, R, C>(s, best, idx, i0) }
+        }
+    };
+}
+pub(super) use vector_cols;

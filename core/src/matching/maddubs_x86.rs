@@ -155,18 +155,8 @@ impl Kernel for Bytes {
         lanes_x86::tile::<Acc16, NV, R, C>(a, groups, panel, None)
     }
 
-    /// With AVX2 compares ([`super::cols_x86`]).
-    #[inline(always)]
-    fn offer_tile_cols<const R: usize, const C: usize>(
-        s: &[[i32; C]; R],
-        best: &mut [u32; C],
-        idx: &mut [u32; C],
-        i0: usize,
-    ) {
-        // SAFETY: only reached from `sweep` (AVX2 checked), into which it
-        // is inlined.
-        unsafe { cols_x86::offer::<Self, R, C>(s, best, idx, i0) }
-    }
+    // With 256-bit compares.
+    cols_x86::vector_cols!();
 
     /// Only through the checked entry point; never compiled without it.
     fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {

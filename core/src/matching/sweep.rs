@@ -131,9 +131,7 @@ pub(crate) trait Kernel {
     ) where
         Self: Sized,
     {
-        for (r, srow) in s.iter().enumerate() {
-            tiled::offer_cols::<Self>(srow, best, idx, i0 + r);
-        }
+        tiled::offer_rows::<Self, R, C>(s, best, idx, i0);
     }
 }
 

@@ -172,6 +172,20 @@ fn rows<K: Kernel, const R: usize, const C: usize>(
     }
 }
 
+/// Offers rows `i0..i0 + R` of a tile, in that order, to the bests of its
+/// `C` columns: the portable [`Kernel::offer_tile_cols`].
+#[inline(always)]
+pub(crate) fn offer_rows<K: Kernel, const R: usize, const C: usize>(
+    s: &[[K::Score; C]; R],
+    best: &mut [u32; C],
+    idx: &mut [u32; C],
+    i0: usize,
+) {
+    for (r, srow) in s.iter().enumerate() {
+        offer_cols::<K>(srow, best, idx, i0 + r);
+    }
+}
+
 /// Offers row `i`'s scores to the column bests (branch-free, so it vectorises).
 #[inline(always)]
 pub(crate) fn offer_cols<K: Kernel>(s: &[K::Score], best: &mut [u32], idx: &mut [u32], i: usize) {
