@@ -198,6 +198,36 @@ def test_pose_error_is_small_for_exact_stereo_and_large_for_rotation():
     assert auc([50.0])["auc@20"] == pytest.approx(0.0)
 
 
+def test_seeded_pose_matches_plain_usac_magsac_at_seed_0_and_varies_with_the_seed():
+    import cv2
+
+    from tools.train.pose import ESSENTIAL_CONF, ESSENTIAL_PX, intrinsics, magsac_params, pose_error, pose_errors
+
+    k = intrinsics(450.0, 320.0, 240.0)
+    rng = np.random.default_rng(3)
+    pts = np.stack([rng.uniform(-2, 2, 300), rng.uniform(-1.5, 1.5, 300), rng.uniform(3, 8, 300)], 1)
+    q1, q2 = pts @ k.T, (pts - np.array([0.075, 0, 0])) @ k.T
+    left = q1[:, :2] / q1[:, 2:] + rng.normal(0, 0.7, (300, 2))
+    right = q2[:, :2] / q2[:, 2:] + rng.normal(0, 0.7, (300, 2))
+    right[:120] = rng.uniform(0, 640, (120, 2))  # 40 % outliers
+    n1 = cv2.undistortPoints(left.reshape(-1, 1, 2), k, None)
+    n2 = cv2.undistortPoints(right.reshape(-1, 1, 2), k, None)
+    e, _ = cv2.findEssentialMat(n1, n2, np.eye(3), cv2.USAC_MAGSAC, ESSENTIAL_CONF, ESSENTIAL_PX / 450.0)
+    e0, _ = cv2.findEssentialMat(n1, n2, np.eye(3), np.eye(3), None, None, magsac_params(ESSENTIAL_PX / 450.0, 0))
+    assert np.allclose(e, e0)
+    errs = pose_errors(left, right, k, k, 6)
+    assert errs[0] == pose_error(left, right, k, k)
+    assert len(set(errs)) > 1
+
+
+def test_seeded_auc_averages_per_seed_aucs():
+    from tools.train.pose import seeded_auc
+
+    r = seeded_auc({"a": [0.0, 10.0], "b": [0.0, 0.0]})
+    assert r["auc@5"] == pytest.approx(0.75) and r["auc@5_min"] == pytest.approx(0.5) and r["auc@5_max"] == 1.0
+    assert r["seeds"] == 2 and r["median_deg"] == 0.0
+
+
 def test_loss_weights_parse_and_reject_unknown_terms():
     import argparse
 

@@ -10,7 +10,8 @@ with the match precision (matches within 3 px of the true H), on
 the held-out synthetic pairs (labelled synthetic) and, if data/eval/ exists,
 on graf1->graf3, Suzanne2->Suzanne1 and vismatch original->warped; (3)
 relative pose (essential matrix, USAC_MAGSAC) on the 12 OAK-D pairs (AUC
-5/10/20 deg) and motorcycle, with the match precision of these rectified pairs
+5/10/20 deg, the mean over --pose-seeds estimator seeds, with its min and
+max) and motorcycle (median over the seeds), with the match precision of these rectified pairs
 (row kept within 1.5 px, disparity inside the OAK-D depth range or within 3 px
 of motorcycle's ground truth; pose on rectified pairs alone rewards any
 row-aligned matches); (4) the mean angle between our normal head and
@@ -34,8 +35,8 @@ from tools.liftfeat.model import load_checkpoint
 from .images import DEFAULT_IMAGE_DIR, load_photos
 from .normals import normals_from_depth
 from .pairs import heldout_pairs
-from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, auc, match_precision, pose_error,
-                   stereo_pairs)
+from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, POSE_SEEDS, match_precision, pose_errors,
+                   seeded_auc, stereo_pairs)
 from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 from .teacher import XFeatTeacher
 from . import vo_eval
@@ -49,6 +50,17 @@ OPENCV_DATA = "opencv-doc/usr/share/doc/opencv-doc/examples/data"
 VISMATCH_DATA = "vismatch/vismatch/assets/example_test"
 #: Corner-error thresholds (pixels) of the homography accuracy.
 THRESHOLDS = (3, 5, 7)
+#: The parts of one evaluation (--parts).
+PARTS = ("homography", "pose", "vo", "normal")
+
+
+def parse_parts(text: str) -> tuple[str, ...]:
+    """Parts from "a,b", checked against PARTS."""
+    parts = tuple(t.strip() for t in text.split(",") if t.strip())
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown parts {unknown}; parts: {', '.join(PARTS)}")
+    return parts
 #: Reprojection threshold of the robust estimator (pixels).
 RANSAC_PX = 3.0
 #: Distance (pixels) under the true H within which a homography match is correct.
@@ -160,6 +172,10 @@ def main(argv=None) -> None:
                    help="also report our model at this detection threshold (labelled)")
     p.add_argument("--skip-peers", action="store_true",
                    help="evaluate only our model (no XFeat / ORB / SIFT rows; faster)")
+    p.add_argument("--pose-seeds", type=int, default=POSE_SEEDS,
+                   help="estimator seeds of the pose AUC (1 = the plain cv2.USAC_MAGSAC of earlier runs)")
+    p.add_argument("--parts", type=parse_parts, default=PARTS,
+                   help=f"comma-separated parts to run, of {','.join(PARTS)} (default: all)")
     p.add_argument("--vo-dir", type=Path, default=vo_eval.VO_DIR, help="rendered VO sequence")
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
@@ -181,9 +197,11 @@ def main(argv=None) -> None:
                    f"ours (raw M, thr {args.extra_threshold})": OursExtractor(fwd, "raw", threshold=args.extra_threshold)}),
                **({} if args.skip_peers else {
                    "xfeat": XFeatExtractor(), "orb": CvExtractor("orb"), "sift": CvExtractor("sift")})}
-    sets = {"synthetic (held-out)": synth}
-    for name, a, b, h in real_pairs(args.eval_dir):
-        sets[name] = [(name, a, b, h)]
+    sets = {}
+    if "homography" in args.parts:
+        sets["synthetic (held-out)"] = synth
+        for name, a, b, h in real_pairs(args.eval_dir):
+            sets[name] = [(name, a, b, h)]
     res["homography"] = {}
     for set_name, items in sets.items():
         res["homography"][set_name] = {}
@@ -197,35 +215,38 @@ def main(argv=None) -> None:
             res["homography"][set_name][m_name] = {"corner_error_median": float(np.median(errs)),
                                                    "matches_mean": float(np.mean(nm)),
                                                    "match_precision": float(np.mean(prec)), **accuracy(errs)}
-    stereo = stereo_pairs(args.eval_dir)
+    stereo = stereo_pairs(args.eval_dir) if "pose" in args.parts else []
     if stereo:
-        res["pose"] = {}
-        for m_name, ext in methods.items():
-            errs, prec = {}, {}
-            for name, a, b, k1, k2, truth in stereo:
-                ka, da = ext(a)
-                kb, db = ext(b)
-                pairs = match(da, db)
-                p1, p2 = ka[pairs[:, 0]], kb[pairs[:, 1]]
-                errs[name] = pose_error(p1, p2, k1, k2)
-                prec[name] = match_precision(p1, p2, **truth)
-            oak = [e for n, e in errs.items() if n.startswith("oak-d")]
-            oak_p = [e for n, e in prec.items() if n.startswith("oak-d")]
-            res["pose"][m_name] = {"oak-d": {**auc(oak), "median_deg": float(np.median(oak)),
-                                             "match_precision": float(np.mean(oak_p))},
-                                   "motorcycle_deg": errs.get("motorcycle"),
-                                   "motorcycle_match_precision": prec.get("motorcycle"),
-                                   "per_pair": errs, "per_pair_precision": prec}
-    sequence = vo_eval.load_sequence(args.vo_dir)
+        res["pose"] = {m_name: pose_results(ext, stereo, args.pose_seeds) for m_name, ext in methods.items()}
+    sequence = vo_eval.load_sequence(args.vo_dir) if "vo" in args.parts else None
     if sequence is not None:
         res["vo"] = {m_name: vo_eval.evaluate(ext, sequence) for m_name, ext in methods.items()}
-    normal = motorcycle_normal_error(model, args.eval_dir)
+    normal = motorcycle_normal_error(model, args.eval_dir) if "normal" in args.parts else None
     if normal is not None:
         res["motorcycle_normal_angle_deg"] = normal
     print(json.dumps(res, indent=1))
     print_table(res)
     if args.json:
         args.json.write_text(json.dumps(res, indent=1))
+
+
+def pose_results(ext, stereo: list[tuple], seeds: int) -> dict:
+    """Pose errors and match precision of one method on the stereo pairs."""
+    errs, prec = {}, {}
+    for name, a, b, k1, k2, truth in stereo:
+        ka, da = ext(a)
+        kb, db = ext(b)
+        pairs = match(da, db)
+        p1, p2 = ka[pairs[:, 0]], kb[pairs[:, 1]]
+        errs[name] = pose_errors(p1, p2, k1, k2, seeds)
+        prec[name] = match_precision(p1, p2, **truth)
+    oak = {n: e for n, e in errs.items() if n.startswith("oak-d")}
+    oak_p = [e for n, e in prec.items() if n.startswith("oak-d")]
+    moto = errs.get("motorcycle")
+    return {"oak-d": {**seeded_auc(oak), "match_precision": float(np.mean(oak_p))},
+            "motorcycle_deg": None if moto is None else float(np.median(moto)),
+            "motorcycle_match_precision": prec.get("motorcycle"),
+            "per_pair": errs, "per_pair_precision": prec}
 
 
 @torch.no_grad()
@@ -254,12 +275,13 @@ def print_table(res: dict) -> None:
             print(f"| {s} | {m} | {r['@3px']:.2f} | {r['@5px']:.2f} | {r['@7px']:.2f} | "
                   f"{r['corner_error_median']:.1f} | {r['matches_mean']:.0f} | {r['match_precision']:.3f} |")
     if "pose" in res:
-        print("\n| method | OAK-D AUC@5 | AUC@10 | AUC@20 | OAK-D median err (deg) | OAK-D match prec. "
-              "| motorcycle err (deg) | motorcycle match prec. |")
+        print("\n| method | OAK-D AUC@5 (min-max over seeds) | AUC@10 | AUC@20 | OAK-D median err (deg) "
+              "| OAK-D match prec. | motorcycle err (deg) | motorcycle match prec. |")
         print("|---|---|---|---|---|---|---|---|")
         for m, r in res["pose"].items():
             o = r["oak-d"]
-            print(f"| {m} | {o['auc@5']:.3f} | {o['auc@10']:.3f} | {o['auc@20']:.3f} | "
+            span = " | ".join(f"{o[k]:.3f} ({o[k + '_min']:.2f}-{o[k + '_max']:.2f})" for k in ("auc@5", "auc@10", "auc@20"))
+            print(f"| {m} | {span} | "
                   f"{o['median_deg']:.2f} | {o['match_precision']:.3f} | {r['motorcycle_deg']:.2f} | "
                   f"{r['motorcycle_match_precision']:.3f} |")
     if "vo" in res:

@@ -4,6 +4,12 @@ Ground truth: R = I and t along the x axis (the right camera is displaced by
 the baseline along +x, so in x2 = R x1 + t the direction is -x). Pose error =
 max(angle error of R, angle error of t), t's sign ignored as is usual for
 essential-matrix poses; AUC of the recall curve up to 5/10/20 degrees.
+
+The estimator is OpenCV's USAC_MAGSAC, run through `cv2.UsacParams` so that
+its random state can be chosen: seed 0 is exactly `cv2.USAC_MAGSAC` (checked
+on all 13 pairs). On these rectified pairs the estimate of one pair moves by
+up to 88 degrees between seeds, so one seed is not a measurement; `pose_errors`
+runs several.
 """
 
 from __future__ import annotations
@@ -23,6 +29,12 @@ MOTO_F, MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_BASELINE = 994.978, 311.193, 254.877,
 #: Essential-matrix inlier threshold (pixels) and confidence.
 ESSENTIAL_PX = 1.0
 ESSENTIAL_CONF = 0.99999
+#: Iteration cap of cv2.findEssentialMat's default (`maxIters`).
+ESSENTIAL_MAX_ITERS = 1000
+#: Local optimisation of OpenCV's USAC_MAGSAC preset for essential matrices.
+MAGSAC_LO_SAMPLE, MAGSAC_LO_ITERS = 50, 10
+#: Estimator seeds of one evaluation (seed 0 = plain cv2.USAC_MAGSAC).
+POSE_SEEDS = 10
 #: AUC thresholds (degrees).
 AUC_DEG = (5, 10, 20)
 #: Minimum matches for an essential matrix.
@@ -100,20 +112,61 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
-def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray) -> float:
+def magsac_params(threshold: float, seed: int) -> cv2.UsacParams:
+    """OpenCV's USAC_MAGSAC preset for essential matrices, with random state `seed`."""
+    p = cv2.UsacParams()
+    p.threshold = threshold
+    p.confidence = ESSENTIAL_CONF
+    p.maxIterations = ESSENTIAL_MAX_ITERS
+    p.sampler = cv2.SAMPLING_UNIFORM
+    p.score = cv2.SCORE_METHOD_MAGSAC
+    p.loMethod = cv2.LOCAL_OPTIM_SIGMA
+    p.loSampleSize = MAGSAC_LO_SAMPLE
+    p.loIterations = MAGSAC_LO_ITERS
+    p.final_polisher = cv2.MAGSAC
+    p.randomGeneratorState = seed
+    return p
+
+
+def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, seed: int = 0) -> float:
     """Pose error (degrees) of the essential matrix estimated from matched pixels."""
     if len(p1) < MIN_MATCHES:
         return FAILED_DEG
     n1 = cv2.undistortPoints(p1.reshape(-1, 1, 2).astype(np.float64), k1, None)
     n2 = cv2.undistortPoints(p2.reshape(-1, 1, 2).astype(np.float64), k2, None)
     thr = ESSENTIAL_PX / np.mean([k1[0, 0], k1[1, 1], k2[0, 0], k2[1, 1]])
-    e, mask = cv2.findEssentialMat(n1, n2, np.eye(3), cv2.USAC_MAGSAC, ESSENTIAL_CONF, thr)
+    eye = np.eye(3)
+    e, mask = cv2.findEssentialMat(n1, n2, eye, eye, None, None, magsac_params(thr, seed))
     if e is None or e.shape != (3, 3):
         return FAILED_DEG
     _, r, t, _ = cv2.recoverPose(e, n1, n2, np.eye(3), mask=mask)
     r_err = float(np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1.0, 1.0))))
     t_err = _angle(t.ravel(), T_GT)
     return max(r_err, min(t_err, 180.0 - t_err))
+
+
+def pose_errors(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray,
+                seeds: int = POSE_SEEDS) -> list[float]:
+    """`pose_error` under estimator seeds 0..seeds-1."""
+    return [pose_error(p1, p2, k1, k2, s) for s in range(seeds)]
+
+
+def seeded_auc(errors: dict[str, list[float]], thresholds=AUC_DEG) -> dict:
+    """AUC over pairs, per estimator seed, then its mean, min and max over seeds.
+
+    `errors` maps each pair to its errors under seeds 0..S-1. Also the median
+    error over every (pair, seed).
+    """
+    per_seed = [auc([e[s] for e in errors.values()], thresholds) for s in range(len(next(iter(errors.values()))))]
+    out = {}
+    for k in per_seed[0]:
+        v = [a[k] for a in per_seed]
+        out[k] = float(np.mean(v))
+        out[f"{k}_min"] = float(np.min(v))
+        out[f"{k}_max"] = float(np.max(v))
+    out["median_deg"] = float(np.median([x for e in errors.values() for x in e]))
+    out["seeds"] = len(per_seed)
+    return out
 
 
 def auc(errors: list[float], thresholds=AUC_DEG) -> dict:
