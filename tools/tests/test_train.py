@@ -201,7 +201,8 @@ def test_pose_error_is_small_for_exact_stereo_and_large_for_rotation():
 def test_seeded_pose_matches_plain_usac_magsac_at_seed_0_and_varies_with_the_seed():
     import cv2
 
-    from tools.train.pose import ESSENTIAL_CONF, ESSENTIAL_PX, intrinsics, magsac_params, pose_error, pose_errors
+    from tools.train.estimators import essential_params
+    from tools.train.pose import ESSENTIAL_CONF, ESSENTIAL_PX, intrinsics, pose_error, pose_errors
 
     k = intrinsics(450.0, 320.0, 240.0)
     rng = np.random.default_rng(3)
@@ -213,11 +214,36 @@ def test_seeded_pose_matches_plain_usac_magsac_at_seed_0_and_varies_with_the_see
     n1 = cv2.undistortPoints(left.reshape(-1, 1, 2), k, None)
     n2 = cv2.undistortPoints(right.reshape(-1, 1, 2), k, None)
     e, _ = cv2.findEssentialMat(n1, n2, np.eye(3), cv2.USAC_MAGSAC, ESSENTIAL_CONF, ESSENTIAL_PX / 450.0)
-    e0, _ = cv2.findEssentialMat(n1, n2, np.eye(3), np.eye(3), None, None, magsac_params(ESSENTIAL_PX / 450.0, 0))
+    e0, _ = cv2.findEssentialMat(n1, n2, np.eye(3), np.eye(3), None, None,
+                                 essential_params(ESSENTIAL_PX / 450.0, ESSENTIAL_CONF, 0))
     assert np.allclose(e, e0)
     errs = pose_errors(left, right, k, k, 6)
     assert errs[0] == pose_error(left, right, k, k)
     assert len(set(errs)) > 1
+
+
+def test_seeded_homography_matches_plain_usac_magsac_at_seed_0():
+    import cv2
+
+    from tools.train.estimators import homography_params
+
+    rng = np.random.default_rng(5)
+    p1 = rng.uniform(0, 256, (60, 2))
+    h = np.array([[1.1, 0.05, 3.0], [-0.04, 0.95, -2.0], [1e-4, 2e-4, 1.0]])
+    p2 = cv2.perspectiveTransform(p1.reshape(-1, 1, 2), h).reshape(-1, 2) + rng.normal(0, 2.0, (60, 2))
+    p2[:30] = rng.uniform(0, 256, (30, 2))  # half outliers, 2 px noise: the seed matters
+    plain, _ = cv2.findHomography(p1, p2, cv2.USAC_MAGSAC, 3.0)
+    seeded = [cv2.findHomography(p1, p2, homography_params(3.0, s))[0] for s in range(4)]
+    assert np.allclose(plain, seeded[0])
+    assert any(not np.allclose(seeded[0], x) for x in seeded[1:])
+
+
+def test_homography_accuracy_is_per_seed_then_averaged():
+    from tools.train.eval import accuracy
+
+    a = accuracy([[1.0, 4.0], [2.0, 2.0]])
+    assert a["@3px"] == pytest.approx(0.75) and a["@3px_min"] == 0.5 and a["@3px_max"] == 1.0
+    assert a["@5px"] == 1.0
 
 
 def test_seeded_auc_averages_per_seed_aucs():

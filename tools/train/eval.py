@@ -5,13 +5,13 @@
 Reports (1) MNN accuracy of the dense 1/8 cells on the held-out synthetic
 pairs (photos never used for training crops), for our lifted and raw
 descriptors and for XFeat's dense descriptors; (2) homography accuracy at
-3/5/7 px (mean corner error, cv2.findHomography with USAC_MAGSAC, 3 px),
+3/5/7 px (mean corner error, cv2.findHomography with USAC_MAGSAC, 3 px;
+the mean over --seeds estimator seeds, with its min and max),
 with the match precision (matches within 3 px of the true H), on
 the held-out synthetic pairs (labelled synthetic) and, if data/eval/ exists,
 on graf1->graf3, Suzanne2->Suzanne1 and vismatch original->warped; (3)
 relative pose (essential matrix, USAC_MAGSAC) on the 12 OAK-D pairs (AUC
-5/10/20 deg, the mean over --pose-seeds estimator seeds, with its min and
-max) and motorcycle (median over the seeds), with the match precision of these rectified pairs
+5/10/20 deg, the mean over the seeds, with its min and max) and motorcycle (median over the seeds), with the match precision of these rectified pairs
 (row kept within 1.5 px, disparity inside the OAK-D depth range or within 3 px
 of motorcycle's ground truth; pose on rectified pairs alone rewards any
 row-aligned matches); (4) the mean angle between our normal head and
@@ -35,8 +35,9 @@ from tools.liftfeat.model import load_checkpoint
 from .images import DEFAULT_IMAGE_DIR, load_photos
 from .normals import normals_from_depth
 from .pairs import heldout_pairs
-from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, POSE_SEEDS, match_precision, pose_errors,
-                   seeded_auc, stereo_pairs)
+from .estimators import SEEDS, homography_params
+from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, match_precision, pose_errors, seeded_auc,
+                   stereo_pairs)
 from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 from .teacher import XFeatTeacher
 from . import vo_eval
@@ -50,17 +51,6 @@ OPENCV_DATA = "opencv-doc/usr/share/doc/opencv-doc/examples/data"
 VISMATCH_DATA = "vismatch/vismatch/assets/example_test"
 #: Corner-error thresholds (pixels) of the homography accuracy.
 THRESHOLDS = (3, 5, 7)
-#: The parts of one evaluation (--parts).
-PARTS = ("homography", "pose", "vo", "normal")
-
-
-def parse_parts(text: str) -> tuple[str, ...]:
-    """Parts from "a,b", checked against PARTS."""
-    parts = tuple(t.strip() for t in text.split(",") if t.strip())
-    unknown = sorted(set(parts) - set(PARTS))
-    if unknown:
-        raise argparse.ArgumentTypeError(f"unknown parts {unknown}; parts: {', '.join(PARTS)}")
-    return parts
 #: Reprojection threshold of the robust estimator (pixels).
 RANSAC_PX = 3.0
 #: Distance (pixels) under the true H within which a homography match is correct.
@@ -75,6 +65,19 @@ SUZANNE_R2 = np.array([[0.96592587, -0.25881907, 0.0], [-0.08852134, -0.33036613
                        [0.24321036, 0.90767342, -0.34202018]])
 #: Where the corners of vismatch's warped.jpg lie in original.jpg (fractions of W, H).
 VISMATCH_CORNERS = np.array([[0.15, 0.35], [0.95, 0.15], [0.90, 0.70], [0.25, 0.70]])
+
+#: The parts of one evaluation (--parts).
+PARTS = ("homography", "pose", "vo", "normal")
+
+
+def parse_parts(text: str) -> tuple[str, ...]:
+    """Parts from "a,b", checked against PARTS."""
+    parts = tuple(t.strip() for t in text.split(",") if t.strip())
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown parts {unknown}; parts: {', '.join(PARTS)}")
+    return parts
+
 
 
 def corner_error(h_est, h_gt, hw) -> float:
@@ -100,18 +103,19 @@ def homography_precision(p1: np.ndarray, p2: np.ndarray, h_gt: np.ndarray) -> fl
     return float((np.linalg.norm(mapped - p2, axis=1) <= MATCH_PX).mean())
 
 
-def estimate(extractor, img1, img2, h_gt=None):
-    """Robust homography img1 -> img2 (None when it fails), the match count and,
-    given the true `h_gt`, the match precision (else NaN)."""
+def estimate(extractor, img1, img2, h_gt=None, seeds: int = 1):
+    """Robust homographies img1 -> img2 under estimator seeds 0..seeds-1 (None
+    where it fails), the match count and, given the true `h_gt`, the match
+    precision (else NaN)."""
     k1, d1 = extractor(img1)
     k2, d2 = extractor(img2)
     pairs = match(d1, d2)
     p1, p2 = k1[pairs[:, 0]].astype(np.float64), k2[pairs[:, 1]].astype(np.float64)
     prec = homography_precision(p1, p2, h_gt) if h_gt is not None else float("nan")
     if len(pairs) < MIN_MATCHES:
-        return None, len(pairs), prec
-    h, _ = cv2.findHomography(p1, p2, cv2.USAC_MAGSAC, RANSAC_PX)
-    return h, len(pairs), prec
+        return [None] * seeds, len(pairs), prec
+    hs = [cv2.findHomography(p1, p2, homography_params(RANSAC_PX, s))[0] for s in range(seeds)]
+    return hs, len(pairs), prec
 
 
 def real_pairs(root: Path) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
@@ -151,10 +155,19 @@ def synthetic_pairs(photos_dir: Path, count: int, crop: int):
                            for i, p in enumerate(pairs)]
 
 
-def accuracy(errors: list[float]) -> dict:
-    """Fraction of pairs under each corner-error threshold."""
-    e = np.array(errors)
-    return {f"@{t}px": float((e <= t).mean()) if len(e) else 0.0 for t in THRESHOLDS}
+def accuracy(errors: list[list[float]]) -> dict:
+    """Fraction of pairs under each corner-error threshold.
+
+    `errors` holds each pair's errors under seeds 0..S-1: the fraction is
+    taken per seed, then its mean, min and max over the seeds.
+    """
+    e = np.array(errors, np.float64).reshape(len(errors), -1)
+    out = {}
+    for t in THRESHOLDS:
+        per_seed = (e <= t).mean(axis=0) if len(e) else np.zeros(1)
+        out[f"@{t}px"] = float(per_seed.mean())
+        out[f"@{t}px_min"], out[f"@{t}px_max"] = float(per_seed.min()), float(per_seed.max())
+    return out
 
 
 def main(argv=None) -> None:
@@ -172,8 +185,8 @@ def main(argv=None) -> None:
                    help="also report our model at this detection threshold (labelled)")
     p.add_argument("--skip-peers", action="store_true",
                    help="evaluate only our model (no XFeat / ORB / SIFT rows; faster)")
-    p.add_argument("--pose-seeds", type=int, default=POSE_SEEDS,
-                   help="estimator seeds of the pose AUC (1 = the plain cv2.USAC_MAGSAC of earlier runs)")
+    p.add_argument("--seeds", type=int, default=SEEDS,
+                   help="estimator seeds of each homography and pose (1 = the plain cv2.USAC_MAGSAC of earlier runs)")
     p.add_argument("--parts", type=parse_parts, default=PARTS,
                    help=f"comma-separated parts to run, of {','.join(PARTS)} (default: all)")
     p.add_argument("--vo-dir", type=Path, default=vo_eval.VO_DIR, help="rendered VO sequence")
@@ -208,16 +221,17 @@ def main(argv=None) -> None:
         for m_name, ext in methods.items():
             errs, nm, prec = [], [], []
             for _, a, b, h in items:
-                h_est, n, q = estimate(ext, a, b, h)
-                errs.append(corner_error(h_est, h, a.shape[:2]))
+                h_est, n, q = estimate(ext, a, b, h, args.seeds)
+                errs.append([corner_error(e, h, a.shape[:2]) for e in h_est])
                 nm.append(n)
                 prec.append(q)
             res["homography"][set_name][m_name] = {"corner_error_median": float(np.median(errs)),
+                                                   "seeds": args.seeds,
                                                    "matches_mean": float(np.mean(nm)),
                                                    "match_precision": float(np.mean(prec)), **accuracy(errs)}
     stereo = stereo_pairs(args.eval_dir) if "pose" in args.parts else []
     if stereo:
-        res["pose"] = {m_name: pose_results(ext, stereo, args.pose_seeds) for m_name, ext in methods.items()}
+        res["pose"] = {m_name: pose_results(ext, stereo, args.seeds) for m_name, ext in methods.items()}
     sequence = vo_eval.load_sequence(args.vo_dir) if "vo" in args.parts else None
     if sequence is not None:
         res["vo"] = {m_name: vo_eval.evaluate(ext, sequence) for m_name, ext in methods.items()}

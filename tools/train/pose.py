@@ -5,11 +5,9 @@ the baseline along +x, so in x2 = R x1 + t the direction is -x). Pose error =
 max(angle error of R, angle error of t), t's sign ignored as is usual for
 essential-matrix poses; AUC of the recall curve up to 5/10/20 degrees.
 
-The estimator is OpenCV's USAC_MAGSAC, run through `cv2.UsacParams` so that
-its random state can be chosen: seed 0 is exactly `cv2.USAC_MAGSAC` (checked
-on all 13 pairs). On these rectified pairs the estimate of one pair moves by
-up to 88 degrees between seeds, so one seed is not a measurement; `pose_errors`
-runs several.
+The estimator is OpenCV's USAC_MAGSAC with a chosen random state
+(`estimators.py`); `pose_errors` runs several seeds, because one seed is not a
+measurement on these pairs.
 """
 
 from __future__ import annotations
@@ -20,6 +18,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .estimators import SEEDS, essential_params
+
 #: Folder of the OAK-D pairs inside the evaluation directory.
 OAKD_DATA = "stereodemo/stereodemo/datasets/oak-d"
 #: Folder of the motorcycle pair inside the evaluation directory.
@@ -29,12 +29,6 @@ MOTO_F, MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_BASELINE = 994.978, 311.193, 254.877,
 #: Essential-matrix inlier threshold (pixels) and confidence.
 ESSENTIAL_PX = 1.0
 ESSENTIAL_CONF = 0.99999
-#: Iteration cap of cv2.findEssentialMat's default (`maxIters`).
-ESSENTIAL_MAX_ITERS = 1000
-#: Local optimisation of OpenCV's USAC_MAGSAC preset for essential matrices.
-MAGSAC_LO_SAMPLE, MAGSAC_LO_ITERS = 50, 10
-#: Estimator seeds of one evaluation (seed 0 = plain cv2.USAC_MAGSAC).
-POSE_SEEDS = 10
 #: AUC thresholds (degrees).
 AUC_DEG = (5, 10, 20)
 #: Minimum matches for an essential matrix.
@@ -112,22 +106,6 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
-def magsac_params(threshold: float, seed: int) -> cv2.UsacParams:
-    """OpenCV's USAC_MAGSAC preset for essential matrices, with random state `seed`."""
-    p = cv2.UsacParams()
-    p.threshold = threshold
-    p.confidence = ESSENTIAL_CONF
-    p.maxIterations = ESSENTIAL_MAX_ITERS
-    p.sampler = cv2.SAMPLING_UNIFORM
-    p.score = cv2.SCORE_METHOD_MAGSAC
-    p.loMethod = cv2.LOCAL_OPTIM_SIGMA
-    p.loSampleSize = MAGSAC_LO_SAMPLE
-    p.loIterations = MAGSAC_LO_ITERS
-    p.final_polisher = cv2.MAGSAC
-    p.randomGeneratorState = seed
-    return p
-
-
 def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, seed: int = 0) -> float:
     """Pose error (degrees) of the essential matrix estimated from matched pixels."""
     if len(p1) < MIN_MATCHES:
@@ -136,7 +114,7 @@ def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, s
     n2 = cv2.undistortPoints(p2.reshape(-1, 1, 2).astype(np.float64), k2, None)
     thr = ESSENTIAL_PX / np.mean([k1[0, 0], k1[1, 1], k2[0, 0], k2[1, 1]])
     eye = np.eye(3)
-    e, mask = cv2.findEssentialMat(n1, n2, eye, eye, None, None, magsac_params(thr, seed))
+    e, mask = cv2.findEssentialMat(n1, n2, eye, eye, None, None, essential_params(thr, ESSENTIAL_CONF, seed))
     if e is None or e.shape != (3, 3):
         return FAILED_DEG
     _, r, t, _ = cv2.recoverPose(e, n1, n2, np.eye(3), mask=mask)
@@ -146,7 +124,7 @@ def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, s
 
 
 def pose_errors(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray,
-                seeds: int = POSE_SEEDS) -> list[float]:
+                seeds: int = SEEDS) -> list[float]:
     """`pose_error` under estimator seeds 0..seeds-1."""
     return [pose_error(p1, p2, k1, k2, s) for s in range(seeds)]
 
