@@ -13,7 +13,7 @@ from __future__ import annotations
 import cv2
 
 #: Estimator seeds of one evaluation (seed 0 = the plain cv2.USAC_MAGSAC call).
-SEEDS = 10
+SEEDS = 40
 #: OpenCV's defaults: findHomography's maxIters / confidence, findEssentialMat's maxIters.
 HOMOGRAPHY_MAX_ITERS, HOMOGRAPHY_CONF = 2000, 0.995
 ESSENTIAL_MAX_ITERS = 1000
