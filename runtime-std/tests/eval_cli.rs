@@ -152,6 +152,58 @@ fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
     assert_eq!(report["max_side"], 100);
     assert_eq!(report["epipolar_px"], 1.5);
     assert_eq!(report["scoring"], "msac");
+    assert_eq!(report["seeds"], 1);
+    assert_eq!(
+        report["pairs"][0]["seed_pose_errors"]
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
+
+    let out = liftfeat(&[
+        "eval".as_ref(),
+        "pairs".as_ref(),
+        file.as_os_str(),
+        "--json".as_ref(),
+        json.as_os_str(),
+        "--max-side".as_ref(),
+        "100".as_ref(),
+        "--seeds".as_ref(),
+        "3".as_ref(),
+    ]);
+    let stdout = check_ok(&out);
+    assert!(
+        stdout.contains("3 seeds") && stdout.contains("range over the seeds"),
+        "{stdout}"
+    );
+    let seeded: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(seeded["seeds"], 3);
+    let errs = seeded["pairs"][0]["seed_pose_errors"].as_array().unwrap();
+    assert_eq!(errs.len(), 3);
+    // Seed 0 is the single-seed run; the mean AUC lies inside its range.
+    assert_eq!(errs[0], seeded["pairs"][0]["pose_error"]);
+    for (mean, range) in seeded["auc"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(seeded["auc_range"].as_array().unwrap())
+    {
+        let (m, lo, hi) = (
+            mean[1].as_f64().unwrap(),
+            range[1].as_f64().unwrap(),
+            range[2].as_f64().unwrap(),
+        );
+        assert!(lo <= m && m <= hi, "{mean} {range}");
+    }
+    let out = liftfeat(&[
+        "eval".as_ref(),
+        "pairs".as_ref(),
+        file.as_os_str(),
+        "--seeds=0".as_ref(),
+    ]);
+    assert!(!out.status.success());
+
     let out = liftfeat(&[
         "eval".as_ref(),
         "pairs".as_ref(),

@@ -23,6 +23,8 @@ const RECALL_CURVE_MAX_DEG: u32 = 20;
 const RECALL_SAMPLES_PER_DEG: u32 = 2;
 /// Fractions are printed as percentages.
 const PERCENT: f64 = 100.0;
+/// Most sampler seeds of `eval pairs --seeds`.
+const MAX_SEEDS: i64 = 1000;
 
 /// Arguments of `liftfeat eval`.
 #[derive(Args, Debug)]
@@ -82,6 +84,11 @@ struct PairsArgs {
     /// Scoring of the essential matrix's consensus.
     #[arg(long, value_enum, default_value_t)]
     scoring: super::ScoringArg,
+    /// Estimate each pose with sampler seeds 0..N and report the mean AUC
+    /// over the seeds with its range: on a small set one seed is one draw.
+    #[arg(long, value_name = "N", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_SEEDS))]
+    seeds: u32,
     #[command(flatten)]
     report: ReportArgs,
     #[command(flatten)]
@@ -290,6 +297,26 @@ fn mha_chart(acc: &HomographyAccuracy) -> Chart {
     }
 }
 
+/// Rotation and translation errors (degrees) and the inlier count of the
+/// pose estimated from matched pixels; infinite errors when it fails.
+fn pose_errors(
+    p0: &[geometry::Point2],
+    p1: &[geometry::Point2],
+    k0: &Intrinsics,
+    k1: &Intrinsics,
+    gt: &eval::RigidTransform,
+    robust: &RobustConfig,
+) -> (f64, f64, usize) {
+    match geometry::estimate_pose(p0, p1, k0, k1, robust) {
+        Ok(est) => (
+            eval::rotation_error_deg(&est.r, &gt.r),
+            eval::translation_error_deg(&est.t, &gt.t),
+            est.inliers.iter().filter(|&&i| i).count(),
+        ),
+        Err(_) => (f64::INFINITY, f64::INFINITY, 0),
+    }
+}
+
 /// One pose pair in the JSON.
 #[derive(Serialize)]
 struct PoseRecord {
@@ -297,10 +324,12 @@ struct PoseRecord {
     image1: PathBuf,
     matches: usize,
     inliers: usize,
-    /// Degrees; `null` when estimation failed.
+    /// Degrees, with seed 0; `null` when estimation failed.
     rotation_error: Option<f64>,
     translation_error: Option<f64>,
     pose_error: Option<f64>,
+    /// The pose error with each seed 0..seeds.
+    seed_pose_errors: Vec<Option<f64>>,
 }
 
 /// `liftfeat eval pairs` as JSON.
@@ -314,10 +343,15 @@ struct PairsJson {
     epipolar_px: f64,
     /// The essential matrix's scoring.
     scoring: super::ScoringArg,
+    /// Sampler seeds of each pose.
+    seeds: u32,
+    /// Failed estimates, over all pairs and seeds.
     failed: usize,
-    /// AUC at 5, 10, 20 degrees.
+    /// AUC at 5, 10, 20 degrees: the mean over the seeds.
     auc: Vec<(f64, f64)>,
-    /// Recall at 0 ..= 20 degrees.
+    /// AUC at 5, 10, 20 degrees: (threshold, min, max) over the seeds.
+    auc_range: Vec<(f64, f64, f64)>,
+    /// Recall at 0 ..= 20 degrees, the mean over the seeds.
     recall: Vec<(f64, f64)>,
     pairs: Vec<PoseRecord>,
 }
@@ -347,7 +381,9 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
         .with_threshold_px(args.epipolar_px)
         .with_scoring(args.scoring.into());
     let (mut f0, mut f1) = (Features::new(), Features::new());
-    let mut errors = Vec::with_capacity(pairs.len());
+    let seeds = args.seeds as usize;
+    // errors[s][i]: pair i with seed s.
+    let mut errors = vec![Vec::with_capacity(pairs.len()); seeds];
     let mut records = Vec::with_capacity(pairs.len());
     let bar = progress(pairs.len(), "pairs");
     for pair in &pairs {
@@ -359,17 +395,17 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
             Intrinsics::from_matrix(&pair.k0),
             Intrinsics::from_matrix(&pair.k1),
         );
-        let gt = &pair.t_0to1;
-        let (r_err, t_err, inliers) = match geometry::estimate_pose(&p0, &p1, &k0, &k1, &robust) {
-            Ok(est) => (
-                eval::rotation_error_deg(&est.r, &gt.r),
-                eval::translation_error_deg(&est.t, &gt.t),
-                est.inliers.iter().filter(|&&i| i).count(),
-            ),
-            Err(_) => (f64::INFINITY, f64::INFINITY, 0),
-        };
-        let error = r_err.max(t_err);
-        errors.push(error);
+        let mut first = None;
+        let mut seed_pose_errors = Vec::with_capacity(seeds);
+        for (seed, per_seed) in errors.iter_mut().enumerate() {
+            let robust = robust.with_seed(seed as u64);
+            let (r_err, t_err, inliers) = pose_errors(&p0, &p1, &k0, &k1, &pair.t_0to1, &robust);
+            let error = r_err.max(t_err);
+            per_seed.push(error);
+            seed_pose_errors.push(finite(error));
+            first.get_or_insert((r_err, t_err, inliers));
+        }
+        let (r_err, t_err, inliers) = first.unwrap_or((f64::INFINITY, f64::INFINITY, 0));
         records.push(PoseRecord {
             image0: pair.image0.clone(),
             image1: pair.image1.clone(),
@@ -377,20 +413,35 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
             inliers,
             rotation_error: finite(r_err),
             translation_error: finite(t_err),
-            pose_error: finite(error),
+            pose_error: finite(r_err.max(t_err)),
+            seed_pose_errors,
         });
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let failed = errors.iter().filter(|e| !e.is_finite()).count();
+    let failed = errors.iter().flatten().filter(|e| !e.is_finite()).count();
+    let mean_over_seeds =
+        |f: &dyn Fn(&[f64]) -> f64| errors.iter().map(|e| f(e)).sum::<f64>() / seeds as f64;
     let auc: Vec<(f64, f64)> = eval::AUC_THRESHOLDS_DEG
         .iter()
-        .map(|&t| (t, eval::pose_auc(&errors, t)))
+        .map(|&t| (t, mean_over_seeds(&|e| eval::pose_auc(e, t))))
+        .collect();
+    let auc_range: Vec<(f64, f64, f64)> = eval::AUC_THRESHOLDS_DEG
+        .iter()
+        .map(|&t| {
+            let a = errors.iter().map(|e| eval::pose_auc(e, t));
+            (
+                t,
+                a.clone().fold(f64::INFINITY, f64::min),
+                a.fold(f64::NEG_INFINITY, f64::max),
+            )
+        })
         .collect();
     println!(
-        "pairs {}: {} pairs, {failed} failed estimates",
+        "pairs {}: {} pairs, {} seeds, {failed} failed estimates",
         args.file.display(),
-        pairs.len()
+        pairs.len(),
+        seeds
     );
     println!("| pairs | AUC@5 | AUC@10 | AUC@20 |");
     println!("|------:|------:|-------:|-------:|");
@@ -401,10 +452,17 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
         auc[1].1 * PERCENT,
         auc[2].1 * PERCENT
     );
+    if seeds > 1 {
+        let range: Vec<String> = auc_range
+            .iter()
+            .map(|&(t, lo, hi)| format!("AUC@{t}: {:.1}-{:.1}", lo * PERCENT, hi * PERCENT))
+            .collect();
+        println!("range over the seeds: {}", range.join(", "));
+    }
     let recall: Vec<(f64, f64)> = (0..=RECALL_CURVE_MAX_DEG * RECALL_SAMPLES_PER_DEG)
         .map(|i| {
             let t = f64::from(i) / f64::from(RECALL_SAMPLES_PER_DEG);
-            (t, eval::pose_metrics::recall(&errors, t))
+            (t, mean_over_seeds(&|e| eval::pose_metrics::recall(e, t)))
         })
         .collect();
     if let Some(path) = &args.report.plot {
@@ -429,8 +487,10 @@ fn pairs(args: &PairsArgs) -> Result<(), CliError> {
             max_side: args.max_side,
             epipolar_px: args.epipolar_px,
             scoring: args.scoring,
+            seeds: args.seeds,
             failed,
             auc,
+            auc_range,
             recall,
             pairs: records,
         };
