@@ -3,6 +3,7 @@
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
 mod common;
@@ -119,105 +120,105 @@ fn eval_hpatches_prints_the_table_and_writes_json_and_plot() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-#[test]
-fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
-    let dir = scratch("pairs");
+/// `liftfeat eval pairs FILE` followed by `extra`.
+fn eval_pairs(file: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args: Vec<&OsStr> = vec!["eval".as_ref(), "pairs".as_ref(), file.as_os_str()];
+    args.extend(extra.iter().map(OsStr::new));
+    liftfeat(&args)
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+/// A pairs file of the demo stereo pair (R = I, t along -x, any K shared by
+/// both views) with the given EXIF rotation of image 0.
+fn write_stereo_pairs(dir: &Path, rot0: u32) -> PathBuf {
     demo("left").save(dir.join("l.png")).unwrap();
     demo("right").save(dir.join("r.png")).unwrap();
-    // A rectified stereo pair: R = I, t along -x (any K shared by both views).
     let k = "120 0 80 0 120 60 0 0 1";
     let t = "1 0 0 -0.075 0 1 0 0 0 0 1 0 0 0 0 1";
     let file = dir.join("pairs.txt");
-    std::fs::write(&file, format!("# stereo\nl.png r.png 0 0 {k} {k} {t}\n")).unwrap();
+    std::fs::write(
+        &file,
+        format!("# stereo\nl.png r.png {rot0} 0 {k} {k} {t}\n"),
+    )
+    .unwrap();
+    file
+}
+
+#[test]
+fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
+    let dir = scratch("pairs");
+    let file = write_stereo_pairs(&dir, 0);
     let json = dir.join("p.json");
-    let out = liftfeat(&[
-        "eval".as_ref(),
-        "pairs".as_ref(),
-        file.as_os_str(),
-        "--json".as_ref(),
-        json.as_os_str(),
-        "--max-side".as_ref(),
-        "100".as_ref(),
-        "--epipolar-px".as_ref(),
-        "1.5".as_ref(),
-    ]);
+    let json_arg = json.to_str().unwrap();
+    let out = eval_pairs(
+        &file,
+        &[
+            "--json",
+            json_arg,
+            "--max-side",
+            "100",
+            "--epipolar-px",
+            "1.5",
+        ],
+    );
     let stdout = check_ok(&out);
     assert!(
         stdout.contains("1 pairs") && stdout.contains("AUC@20"),
         "{stdout}"
     );
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let report = read_json(&json);
     assert_eq!(report["pairs"].as_array().unwrap().len(), 1);
     assert_eq!(report["auc"].as_array().unwrap().len(), 3);
     assert_eq!(report["max_side"], 100);
     assert_eq!(report["epipolar_px"], 1.5);
     assert_eq!(report["scoring"], "msac");
     assert_eq!(report["seeds"], 1);
-    assert_eq!(
-        report["pairs"][0]["seed_pose_errors"]
-            .as_array()
-            .unwrap()
-            .len(),
-        1
-    );
+    let errs = report["pairs"][0]["seed_pose_errors"].as_array().unwrap();
+    assert_eq!(errs.len(), 1);
 
-    let out = liftfeat(&[
-        "eval".as_ref(),
-        "pairs".as_ref(),
-        file.as_os_str(),
-        "--json".as_ref(),
-        json.as_os_str(),
-        "--max-side".as_ref(),
-        "100".as_ref(),
-        "--seeds".as_ref(),
-        "3".as_ref(),
-    ]);
-    let stdout = check_ok(&out);
-    assert!(
-        stdout.contains("3 seeds") && stdout.contains("range over the seeds"),
-        "{stdout}"
-    );
-    let seeded: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    assert_eq!(seeded["seeds"], 3);
-    let errs = seeded["pairs"][0]["seed_pose_errors"].as_array().unwrap();
-    assert_eq!(errs.len(), 3);
-    // Seed 0 is the single-seed run; the mean AUC lies inside its range.
-    assert_eq!(errs[0], seeded["pairs"][0]["pose_error"]);
-    for (mean, range) in seeded["auc"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(seeded["auc_range"].as_array().unwrap())
-    {
-        let (m, lo, hi) = (
-            mean[1].as_f64().unwrap(),
-            range[1].as_f64().unwrap(),
-            range[2].as_f64().unwrap(),
-        );
-        assert!(lo <= m && m <= hi, "{mean} {range}");
-    }
-    let out = liftfeat(&[
-        "eval".as_ref(),
-        "pairs".as_ref(),
-        file.as_os_str(),
-        "--seeds=0".as_ref(),
-    ]);
-    assert!(!out.status.success());
-
-    let out = liftfeat(&[
-        "eval".as_ref(),
-        "pairs".as_ref(),
-        file.as_os_str(),
-        "--epipolar-px=0".as_ref(),
-    ]);
+    let out = eval_pairs(&file, &["--epipolar-px=0"]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("positive number of pixels"), "{stderr}");
 
-    std::fs::write(&file, format!("l.png r.png 1 0 {k} {k} {t}\n")).unwrap();
-    let out = liftfeat(&["eval".as_ref(), "pairs".as_ref(), file.as_os_str()]);
+    let file = write_stereo_pairs(&dir, 1);
+    let out = eval_pairs(&file, &[]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("EXIF rotations"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn eval_pairs_averages_the_auc_over_sampler_seeds() {
+    let dir = scratch("pairs-seeds");
+    let file = write_stereo_pairs(&dir, 0);
+    let json = dir.join("p.json");
+    // At 3 px this pair's pose depends on the sampler (22-59 degrees apart
+    // between seeds 0-2 on x86_64), so the seed must reach it.
+    let json_arg = json.to_str().unwrap();
+    let args = ["--json", json_arg, "--epipolar-px", "3", "--seeds", "4"];
+    let stdout = check_ok(&eval_pairs(&file, &args));
+    assert!(
+        stdout.contains("4 seeds") && stdout.contains("range over the seeds"),
+        "{stdout}"
+    );
+    let report = read_json(&json);
+    assert_eq!(report["seeds"], 4);
+    let errs = report["pairs"][0]["seed_pose_errors"].as_array().unwrap();
+    assert_eq!(errs.len(), 4);
+    assert!(errs.iter().any(|e| *e != errs[0]), "{errs:?}");
+    // Seed 0 is the single-seed field; the mean AUC lies inside its range.
+    assert_eq!(errs[0], report["pairs"][0]["pose_error"]);
+    let ranges = report["auc_range"].as_array().unwrap();
+    for (mean, range) in report["auc"].as_array().unwrap().iter().zip(ranges) {
+        let m = mean[1].as_f64().unwrap();
+        let (lo, hi) = (range[1].as_f64().unwrap(), range[2].as_f64().unwrap());
+        assert!(lo <= m && m <= hi, "{mean} {range}");
+    }
+    assert!(!eval_pairs(&file, &["--seeds=0"]).status.success());
     std::fs::remove_dir_all(&dir).unwrap();
 }
