@@ -198,18 +198,19 @@ fn eval_pairs_averages_the_auc_over_sampler_seeds() {
     let file = write_stereo_pairs(&dir, 0);
     let json = dir.join("p.json");
     // At 3 px this pair's pose depends on the sampler (22-59 degrees apart
-    // between seeds 0-2 on x86_64), so the seed must reach it.
+    // between seeds 0-2 on x86_64). Over 8 seeds it varies on any platform,
+    // so all-equal errors mean the seed does not reach the sampler.
     let json_arg = json.to_str().unwrap();
-    let args = ["--json", json_arg, "--epipolar-px", "3", "--seeds", "4"];
+    let args = ["--json", json_arg, "--epipolar-px", "3", "--seeds", "8"];
     let stdout = check_ok(&eval_pairs(&file, &args));
     assert!(
-        stdout.contains("4 seeds") && stdout.contains("range over the seeds"),
+        stdout.contains("8 seeds") && stdout.contains("range over the seeds"),
         "{stdout}"
     );
     let report = read_json(&json);
-    assert_eq!(report["seeds"], 4);
+    assert_eq!(report["seeds"], 8);
     let errs = report["pairs"][0]["seed_pose_errors"].as_array().unwrap();
-    assert_eq!(errs.len(), 4);
+    assert_eq!(errs.len(), 8);
     assert!(errs.iter().any(|e| *e != errs[0]), "{errs:?}");
     // Seed 0 is the single-seed field; the mean AUC lies inside its range.
     assert_eq!(errs[0], report["pairs"][0]["pose_error"]);
