@@ -120,6 +120,58 @@ fn eval_hpatches_prints_the_table_and_writes_json_and_plot() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+#[test]
+fn eval_hpatches_reports_the_mha_over_sampler_seeds() {
+    let dir = scratch("hpatches-seeds");
+    tiny_hpatches(&dir);
+    let json = dir.join("r.json");
+    let out = liftfeat(&[
+        "eval".as_ref(),
+        "hpatches".as_ref(),
+        dir.as_os_str(),
+        "--json".as_ref(),
+        json.as_os_str(),
+        "--seeds".as_ref(),
+        "8".as_ref(),
+    ]);
+    let stdout = check_ok(&out);
+    assert!(
+        stdout.contains("4 pairs, 8 seeds") && stdout.contains("range over the seeds, overall"),
+        "{stdout}"
+    );
+    let report = read_json(&json);
+    assert_eq!(report["seeds"], 8);
+    let pairs = report["pairs"].as_array().unwrap();
+    for pair in pairs {
+        let errs = pair["seed_corner_errors"].as_array().unwrap();
+        assert_eq!(errs.len(), 8, "{pair}");
+        assert_eq!(errs[0], pair["corner_error"], "{pair}");
+    }
+    // The perspective pair's estimate moves with the sampler (2.3-3.9 px
+    // over seeds 0-3 on x86_64): all-equal errors mean the seed is ignored.
+    let varies = |p: &serde_json::Value| {
+        let e = p["seed_corner_errors"].as_array().unwrap();
+        e.iter().any(|v| *v != e[0])
+    };
+    assert!(pairs.iter().any(varies), "{report}");
+    for split in ["illumination", "viewpoint", "overall"] {
+        let ranges = report[split]["mha_range"].as_array().unwrap();
+        for (mean, range) in report[split]["mha"].as_array().unwrap().iter().zip(ranges) {
+            let m = mean[1].as_f64().unwrap();
+            let (lo, hi) = (range[1].as_f64().unwrap(), range[2].as_f64().unwrap());
+            assert!(lo <= m && m <= hi, "{split}: {mean} {range}");
+        }
+    }
+    let zero = liftfeat(&[
+        "eval".as_ref(),
+        "hpatches".as_ref(),
+        dir.as_os_str(),
+        "--seeds=0".as_ref(),
+    ]);
+    assert!(!zero.status.success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `liftfeat eval pairs FILE` followed by `extra`.
 fn eval_pairs(file: &Path, extra: &[&str]) -> std::process::Output {
     let mut args: Vec<&OsStr> = vec!["eval".as_ref(), "pairs".as_ref(), file.as_os_str()];
