@@ -1,7 +1,8 @@
 """Estimators and metrics with the shared settings of eval_conventions / EVALUATION.md.
 
 Homography: cv2.findHomography, USAC_MAGSAC, 3.0 px, confidence 0.999,
-10,000 iterations; corner error = mean distance of the corners (0,0), (w,0),
+10,000 iterations (as `cv2.UsacParams`, so that its random state can be
+chosen: seed 0 is the plain call); corner error = mean distance of the corners (0,0), (w,0),
 (w,h), (0,h) of image 1 mapped by the estimated and true H; MHA@t = fraction
 of pairs with error <= t. Pose: cv2.findEssentialMat on normalised points,
 cv2.RANSAC, threshold 1.0 px / mean focal, prob 0.99999, 10,000 iterations,
@@ -9,6 +10,11 @@ then cv2.recoverPose (best of the returned solutions by inliers); error =
 max(rotation angle, translation angle minimised over the sign), AUC@5/10/20
 as in SuperGlue / LoFTR (tools/train/pose.auc). A failed estimate has error
 infinity (LoFTR's code uses 90 degrees; counted as a failure either way).
+
+Seeds: one estimate is one draw of the sampler. `seed` picks the homography's
+USAC random state; cv2.RANSAC for the essential matrix has a fixed internal
+random state, so seed s > 0 shuffles the correspondences with a generator
+seeded by s, which changes the samples drawn (seed 0 keeps their order).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import math
 import cv2
 import numpy as np
 
+from tools.train.estimators import homography_params
 from tools.train.pose import auc as pose_auc
 
 #: Homography estimator settings.
@@ -51,12 +58,12 @@ def mha(errors, thresholds=MHA_PX) -> dict:
     return {f"mha@{t}": float((e <= t).mean()) if e.size else float("nan") for t in thresholds}
 
 
-def estimate_homography(p0: np.ndarray, p1: np.ndarray) -> np.ndarray | None:
-    """Robust H mapping p0 to p1 (N x 2 pixels), None when it fails."""
+def estimate_homography(p0: np.ndarray, p1: np.ndarray, seed: int = 0) -> np.ndarray | None:
+    """Robust H mapping p0 to p1 (N x 2 pixels) with sampler seed `seed`, None when it fails."""
     if len(p0) < MIN_H_POINTS:
         return None
-    h, _ = cv2.findHomography(np.asarray(p0, np.float64), np.asarray(p1, np.float64), cv2.USAC_MAGSAC,
-                              H_THRESHOLD_PX, maxIters=MAX_ITERATIONS, confidence=H_CONFIDENCE)
+    params = homography_params(H_THRESHOLD_PX, seed, H_CONFIDENCE, MAX_ITERATIONS)
+    h, _ = cv2.findHomography(np.asarray(p0, np.float64), np.asarray(p1, np.float64), params)
     return h
 
 
@@ -65,10 +72,17 @@ def _normalise(p: np.ndarray, k: np.ndarray) -> np.ndarray:
     return ph[:, :2] / ph[:, 2:3]
 
 
-def estimate_pose(p0: np.ndarray, p1: np.ndarray, k0: np.ndarray, k1: np.ndarray):
-    """(R, t, inlier count) with x1 = R x0 + t, or None when estimation fails."""
+def estimate_pose(p0: np.ndarray, p1: np.ndarray, k0: np.ndarray, k1: np.ndarray, seed: int = 0):
+    """(R, t, inlier count) with x1 = R x0 + t, or None when estimation fails.
+
+    Seed s > 0 shuffles the correspondences first (module docstring).
+    """
     if len(p0) < MIN_E_POINTS:
         return None
+    p0, p1 = np.asarray(p0), np.asarray(p1)
+    if seed:
+        order = np.random.default_rng(seed).permutation(len(p0))
+        p0, p1 = p0[order], p1[order]
     n0, n1 = _normalise(p0, k0), _normalise(p1, k1)
     thr = E_THRESHOLD_PX / np.mean([k0[0, 0], k0[1, 1], k1[0, 0], k1[1, 1]])
     e, mask = cv2.findEssentialMat(n0, n1, np.eye(3), method=cv2.RANSAC, prob=E_CONFIDENCE, threshold=thr,

@@ -28,6 +28,8 @@ from tools.train.peers import TOP_K
 from . import layouts, metrics, plot, report, runner, rust_cli
 from .extractors import DEFAULT_CHECKPOINT, METHODS, make_extractors
 
+#: Sampler seeds of each estimate: one seed is one draw of the estimator.
+DEFAULT_SEEDS = 10
 #: Output file names.
 RESULTS_JSON, TABLE_MD, CURVES_PNG = "results.json", "comparison.md", "curves.png"
 
@@ -38,6 +40,7 @@ def settings_text(args) -> str:
             f"{metrics.H_THRESHOLD_PX} px, confidence {metrics.H_CONFIDENCE}, {metrics.MAX_ITERATIONS} iterations; "
             f"essential cv2.findEssentialMat RANSAC on normalised points, {metrics.E_THRESHOLD_PX} px / mean focal, "
             f"prob {metrics.E_CONFIDENCE}, then cv2.recoverPose; failures count as error = inf; "
+            f"each estimate with {args.seeds} sampler seeds (mean, min-max over the seeds); "
             f"LiftFeat weights {args.checkpoint}, detection threshold "
             f"{'0.1 (reference)' if args.threshold is None else args.threshold}")
 
@@ -62,17 +65,19 @@ def evaluate(args) -> dict:
                        "python": platform.python_version(), "opencv": cv2.__version__}}
     t0 = time.perf_counter()
     if args.hpatches:
-        recs = runner.run_hpatches(store, layouts.read_hpatches(args.hpatches))
+        recs = runner.run_hpatches(store, layouts.read_hpatches(args.hpatches), args.seeds)
         res["hpatches"] = {"dir": str(args.hpatches), "pairs": recs,
                            "summary": {m: runner.summarise_hpatches(r) for m, r in recs.items()}}
     if args.pairs:
-        recs = runner.run_pose(store, layouts.read_pairs(args.pairs, args.root))
+        recs = runner.run_pose(store, layouts.read_pairs(args.pairs, args.root), args.seeds)
         res["pose"] = {"file": str(args.pairs), "pairs": recs,
                        "summary": {m: runner.summarise_pose(r) for m, r in recs.items()}}
     res["seconds"] = store.seconds
     res["wall_seconds"] = time.perf_counter() - t0
     if args.liftfeat_bin:
         extra = args.liftfeat_args.split() if args.liftfeat_args else []
+        if not any(a.startswith("--seeds") for a in extra):
+            extra += ["--seeds", str(args.seeds)]
         res["rust_cli"] = {}
         if args.hpatches:
             res["rust_cli"]["hpatches"] = rust_cli.run(args.liftfeat_bin, "hpatches", args.hpatches, extra)
@@ -92,11 +97,15 @@ def main(argv=None) -> int:
     p.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT, help="LiftFeat weights")
     p.add_argument("--threshold", type=float, help="LiftFeat detection threshold (default: reference 0.1)")
     p.add_argument("--threads", type=int, default=1, help="torch / OpenCV threads")
+    p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
+                   help="estimate each H / pose with sampler seeds 0..N-1 and report the mean and range")
     p.add_argument("--liftfeat-bin", type=Path, help="also run this liftfeat binary's `eval` commands")
     p.add_argument("--liftfeat-args", help="extra arguments for the binary (one string)")
     args = p.parse_args(argv)
     if not args.hpatches and not args.pairs:
         p.error("give --hpatches and/or --pairs")
+    if args.seeds < 1:
+        p.error("--seeds must be at least 1")
     cv2.setNumThreads(args.threads)
     try:
         import torch

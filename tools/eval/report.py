@@ -15,13 +15,20 @@ def _f(v: float, digits: int = 2) -> str:
     return f"{v:.{digits}f}"
 
 
+def _ranged(r: dict, key: str, digits: int = 2) -> str:
+    """r[key], with its min-max over the seeds when the summary has them."""
+    if f"{key}_min" not in r:
+        return _f(r[key], digits)
+    return f"{_f(r[key], digits)} ({_f(r[f'{key}_min'], digits)}-{_f(r[f'{key}_max'], digits)})"
+
+
 def _group_order(name: str) -> tuple:
     """Overall i / v first, then the real / synthetic splits, then single sequences."""
     return (name.startswith("seq "), "(" in name, name)
 
 
 def hpatches_table(summary: dict) -> list[str]:
-    """Rows (group, method): MHA@3/5/7, median corner error, mean matches."""
+    """Rows (group, method): MHA@3/5/7 (min-max over the seeds in brackets), median corner error, mean matches."""
     lines = ["| pairs (HPatches layout) | n | method | " + " | ".join(f"MHA@{t}px" for t in MHA_PX)
              + " | median corner err (px) | mean matches |",
              "|---|---|---|" + "---|" * len(MHA_PX) + "---|---|"]
@@ -31,13 +38,14 @@ def hpatches_table(summary: dict) -> list[str]:
             if g in s:
                 r = s[g]
                 lines.append(f"| {g} | {r['pairs']} | {m} | "
-                             + " | ".join(_f(r[f"mha@{t}"]) for t in MHA_PX)
+                             + " | ".join(_ranged(r, f"mha@{t}") for t in MHA_PX)
                              + f" | {_f(r['median_corner_error'], 1)} | {r['mean_matches']:.0f} |")
     return lines
 
 
 def pose_table(summary: dict) -> list[str]:
-    """Rows (group, method): AUC@5/10/20, median pose error, matches, inliers, epipolar precision."""
+    """Rows (group, method): AUC@5/10/20 (min-max over the seeds in brackets), median pose error, matches,
+    inliers, epipolar precision."""
     lines = ["| pairs (pose) | n | method | " + " | ".join(f"AUC@{t}°" for t in AUC_DEG)
              + " | median err (°) | mean matches | mean inliers | epipolar precision @1px |",
              "|---|---|---|" + "---|" * len(AUC_DEG) + "---|---|---|---|"]
@@ -47,7 +55,7 @@ def pose_table(summary: dict) -> list[str]:
             if g in s:
                 r = s[g]
                 lines.append(f"| {g} | {r['pairs']} | {m} | "
-                             + " | ".join(_f(r[f"auc@{t}"], 3) for t in AUC_DEG)
+                             + " | ".join(_ranged(r, f"auc@{t}", 3) for t in AUC_DEG)
                              + f" | {_f(r['median_error_deg'])} | {r['mean_matches']:.0f} "
                              f"| {r['mean_inliers']:.0f} | {_f(r['epipolar_precision'])} |")
     return lines

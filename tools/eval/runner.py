@@ -77,29 +77,32 @@ class FeatureStore:
         self.cache = {k: v for k, v in self.cache.items() if k[1] != str(path)}
 
 
-def run_hpatches(store: FeatureStore, pairs: list[HPair]) -> dict:
-    """{method: [record per pair]} with corner error (inf = failure) and match count."""
+def run_hpatches(store: FeatureStore, pairs: list[HPair], seeds: int = 1) -> dict:
+    """{method: [record per pair]} with the corner error under each sampler seed
+    0..seeds-1 (inf = failure), that of seed 0, and the match count."""
     out = {m: [] for m in store.extractors}
     for p in tqdm(pairs, desc="hpatches pairs", unit="pair"):
         for m in store.extractors:
             p0, p1, wh = store.matched(m, p.image1, p.image_k)
-            h = metrics.estimate_homography(p0, p1)
+            errs = [metrics.corner_error(metrics.estimate_homography(p0, p1, s), p.h_1k, wh) for s in range(seeds)]
             out[m].append({"sequence": p.sequence, "kind": p.kind, "index": p.index, "matches": len(p0),
-                           "corner_error": metrics.corner_error(h, p.h_1k, wh)})
+                           "corner_error": errs[0], "corner_errors": errs})
         store.drop(p.image_k)
     return out
 
 
-def run_pose(store: FeatureStore, pairs: list[PosePair]) -> dict:
-    """{method: [record per pair]} with pose error (inf = failure), matches and inliers."""
+def run_pose(store: FeatureStore, pairs: list[PosePair], seeds: int = 1) -> dict:
+    """{method: [record per pair]} with the pose error under each sampler seed
+    0..seeds-1 (inf = failure), that of seed 0, matches and seed 0's inliers."""
     out = {m: [] for m in store.extractors}
     for p in tqdm(pairs, desc="pose pairs", unit="pair"):
         for m in store.extractors:
             p0, p1, _ = store.matched(m, p.image0, p.image1)
-            est = metrics.estimate_pose(p0, p1, p.k0, p.k1)
-            err = metrics.FAILED if est is None else metrics.pose_error(est[0], est[1], p.t_0to1)
+            ests = [metrics.estimate_pose(p0, p1, p.k0, p.k1, s) for s in range(seeds)]
+            errs = [metrics.FAILED if e is None else metrics.pose_error(e[0], e[1], p.t_0to1) for e in ests]
             out[m].append({"pair": p.name, "group": Path(p.name).parent.name or ROOT_GROUP, "matches": len(p0),
-                           "inliers": 0 if est is None else est[2], "pose_error_deg": err,
+                           "inliers": 0 if ests[0] is None else ests[0][2], "pose_error_deg": errs[0],
+                           "pose_errors_deg": errs,
                            "epipolar_precision": metrics.epipolar_precision(p0, p1, p.k0, p.k1, p.t_0to1)})
         store.drop(p.image0)
         store.drop(p.image1)
@@ -118,25 +121,47 @@ def hpatches_groups(records: list[dict]) -> dict[str, list[dict]]:
     return groups
 
 
+def over_seeds(metric, per_pair: list[list[float]]) -> dict:
+    """`metric` (errors -> {name: value}) under each seed: the mean over the
+    seeds, and NAME_min / NAME_max when there are several."""
+    e = np.array(per_pair, np.float64).reshape(len(per_pair), -1)
+    per_seed = [metric(e[:, s]) for s in range(e.shape[1])]
+    out = {k: float(np.mean([d[k] for d in per_seed])) for k in per_seed[0]}
+    if len(per_seed) > 1:
+        for k in per_seed[0]:
+            out[f"{k}_min"] = float(min(d[k] for d in per_seed))
+            out[f"{k}_max"] = float(max(d[k] for d in per_seed))
+    return out
+
+
+def _seed_errors(r: dict, one: str, every: str) -> list[float]:
+    """A record's errors under every seed (a record without them: its one error)."""
+    return r.get(every, [r[one]])
+
+
 def summarise_hpatches(records: list[dict]) -> dict:
-    """MHA@3/5/7, median corner error and mean matches per group."""
+    """MHA@3/5/7 (mean over the seeds, with min / max), median corner error
+    (over pairs and seeds) and mean matches per group."""
     out = {}
     for g, rs in hpatches_groups(records).items():
-        errs = [r["corner_error"] for r in rs]
-        out[g] = {"pairs": len(rs), **metrics.mha(errs), "median_corner_error": float(np.median(errs)),
+        errs = [_seed_errors(r, "corner_error", "corner_errors") for r in rs]
+        out[g] = {"pairs": len(rs), "seeds": len(errs[0]), **over_seeds(metrics.mha, errs),
+                  "median_corner_error": float(np.median(errs)),
                   "mean_matches": float(np.mean([r["matches"] for r in rs]))}
     return out
 
 
 def summarise_pose(records: list[dict]) -> dict:
-    """AUC@5/10/20, median error and mean matches, over all pairs and per group."""
+    """AUC@5/10/20 (mean over the seeds, with min / max), median error (over
+    pairs and seeds) and mean matches, over all pairs and per group."""
     groups = {"all": records}
     for r in records:
         groups.setdefault(f"group {r['group']}", []).append(r)
     out = {}
     for g, rs in groups.items():
-        errs = [r["pose_error_deg"] for r in rs]
-        out[g] = {"pairs": len(rs), **metrics.auc(errs), "median_error_deg": float(np.median(errs)),
+        errs = [_seed_errors(r, "pose_error_deg", "pose_errors_deg") for r in rs]
+        out[g] = {"pairs": len(rs), "seeds": len(errs[0]), **over_seeds(metrics.auc, errs),
+                  "median_error_deg": float(np.median(errs)),
                   "mean_matches": float(np.mean([r["matches"] for r in rs])),
                   "mean_inliers": float(np.mean([r["inliers"] for r in rs])),
                   "epipolar_precision": float(np.mean([r["epipolar_precision"] for r in rs]))}

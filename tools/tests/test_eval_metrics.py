@@ -89,3 +89,40 @@ def test_epipolar_precision_by_hand():
     assert metrics.epipolar_precision(p0, p1, k, k, t) == pytest.approx(0.5)
     assert metrics.epipolar_precision(p0, p1, k, k, t, threshold_px=2.5) == pytest.approx(0.75)
     assert metrics.epipolar_precision(p0[:0], p1[:0], k, k, t) == 0.0
+
+
+def _noisy_homography_points(seed):
+    rng = np.random.default_rng(seed)
+    h = np.array([[0.9, 0.1, 20], [-0.05, 1.1, -10], [1e-4, -2e-4, 1]])
+    # 60 points, two thirds outliers, 2 px noise: the sampler's draws matter
+    p0 = rng.uniform(0, 640, (60, 2))
+    p1 = cv2.perspectiveTransform(p0.reshape(-1, 1, 2), h).reshape(-1, 2) + rng.normal(0, 2.0, (60, 2))
+    p1[:40] = rng.uniform(0, 640, (40, 2))
+    return h, p0, p1
+
+
+def test_homography_seed_zero_is_the_plain_call_and_other_seeds_differ():
+    h, p0, p1 = _noisy_homography_points(0)
+    plain, _ = cv2.findHomography(p0, p1, cv2.USAC_MAGSAC, metrics.H_THRESHOLD_PX,
+                                  maxIters=metrics.MAX_ITERATIONS, confidence=metrics.H_CONFIDENCE)
+    np.testing.assert_allclose(metrics.estimate_homography(p0, p1, 0), plain, rtol=0, atol=1e-12)
+    errs = [metrics.corner_error(metrics.estimate_homography(p0, p1, s), h, (640, 480)) for s in range(6)]
+    assert len(set(errs)) > 1 and max(errs) < 7.0
+
+
+def test_pose_seed_shuffles_the_sampler_input():
+    rng = np.random.default_rng(4)
+    k = np.array([[500.0, 0, 320], [0, 500, 240], [0, 0, 1]])
+    r, t = _rot([0.1, 1, 0], 6), np.array([-0.4, 0.02, 0.1])
+    x0 = np.stack([rng.uniform(-2, 2, 200), rng.uniform(-1.5, 1.5, 200), rng.uniform(4, 8, 200)], axis=1)
+    x1 = x0 @ r.T + t
+    p0 = ((x0 / x0[:, 2:]) @ k.T)[:, :2]
+    p1 = ((x1 / x1[:, 2:]) @ k.T)[:, :2] + rng.normal(0, 0.8, (200, 2))
+    p1[:80] = rng.uniform(0, 640, (80, 2))
+    t_gt = np.eye(4)
+    t_gt[:3, :3], t_gt[:3, 3] = r, t
+    ests = [metrics.estimate_pose(p0, p1, k, k, s) for s in range(6)]
+    errs = [metrics.pose_error(e[0], e[1], t_gt) for e in ests]
+    assert len(set(errs)) > 1 and max(errs) < 10.0
+    # seed 0 keeps the order, so it is the unseeded call
+    np.testing.assert_array_equal(metrics.estimate_pose(p0, p1, k, k)[0], ests[0][0])

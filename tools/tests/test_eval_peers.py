@@ -130,3 +130,29 @@ def test_sift_pose_on_a_two_plane_scene(tmp_path):
     assert float(rec["pose_error_deg"]) < 2.0 and rec["inliers"] > 50
     assert rec["epipolar_precision"] > 0.5
     assert res["pose"]["summary"]["sift"]["all"]["auc@20"] > 0.9
+
+
+def test_summaries_average_over_the_seeds():
+    recs = [{"sequence": "v_a", "kind": "v", "index": 2, "matches": 10, "corner_error": 2.0,
+             "corner_errors": [2.0, 6.0]},
+            {"sequence": "v_a", "kind": "v", "index": 3, "matches": 12, "corner_error": 4.0,
+             "corner_errors": [4.0, math.inf]}]
+    s = runner.summarise_hpatches(recs)["v"]
+    # seed 0: 1/2 and 2/2 pairs within 3 and 5 px; seed 1: 0/2 and 0/2
+    assert s["seeds"] == 2 and s["mha@3"] == pytest.approx(0.25) and s["mha@5"] == pytest.approx(0.5)
+    assert (s["mha@5_min"], s["mha@5_max"]) == (0.0, 1.0)
+    assert "(0.00-1.00)" in "\n".join(report.hpatches_table({"m": {"v": s}}))
+    # a record from before seeds counts as one seed
+    one = runner.summarise_hpatches([{k: v for k, v in recs[0].items() if k != "corner_errors"}])["v"]
+    assert one["seeds"] == 1 and "mha@3_min" not in one
+
+
+def test_seeds_reach_the_records(tiny_sets, tmp_path):
+    out = tmp_path / "out"
+    assert peers.main(["--hpatches", str(tiny_sets), "--out", str(out), "--methods", "sift", "--seeds", "3"]) == 0
+    res = json.loads((out / peers.RESULTS_JSON).read_text())
+    rec = res["hpatches"]["pairs"]["sift"][0]
+    assert len(rec["corner_errors"]) == 3 and rec["corner_errors"][0] == rec["corner_error"]
+    assert "mha@3_min" in res["hpatches"]["summary"]["sift"]["illumination"]
+    with pytest.raises(SystemExit):
+        peers.main(["--hpatches", str(tiny_sets), "--out", str(out), "--seeds", "0"])

@@ -37,9 +37,12 @@ def _magsac(threshold: float, confidence: float, max_iters: int, lo: tuple[int, 
     return p
 
 
-def homography_params(threshold_px: float, seed: int) -> cv2.UsacParams:
-    """USAC_MAGSAC for `cv2.findHomography(p1, p2, params)`."""
-    return _magsac(threshold_px, HOMOGRAPHY_CONF, HOMOGRAPHY_MAX_ITERS, HOMOGRAPHY_LO, seed)
+def homography_params(threshold_px: float, seed: int, confidence: float = HOMOGRAPHY_CONF,
+                      max_iters: int = HOMOGRAPHY_MAX_ITERS) -> cv2.UsacParams:
+    """USAC_MAGSAC for `cv2.findHomography(p1, p2, params)`; the defaults are
+    findHomography's own, so seed 0 equals the plain `cv2.USAC_MAGSAC` call
+    made with the same confidence and maxIters."""
+    return _magsac(threshold_px, confidence, max_iters, HOMOGRAPHY_LO, seed)
 
 
 def essential_params(threshold: float, confidence: float, seed: int) -> cv2.UsacParams:
