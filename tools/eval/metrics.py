@@ -73,7 +73,8 @@ def _normalise(p: np.ndarray, k: np.ndarray) -> np.ndarray:
 
 
 def estimate_pose(p0: np.ndarray, p1: np.ndarray, k0: np.ndarray, k1: np.ndarray, seed: int = 0):
-    """(R, t, inlier count) with x1 = R x0 + t, or None when estimation fails.
+    """(R, t, inlier count) with x1 = R x0 + t, or None when estimation fails
+    (OpenCV raising on a degenerate sample included).
 
     Seed s > 0 shuffles the correspondences first (module docstring).
     """
@@ -85,8 +86,13 @@ def estimate_pose(p0: np.ndarray, p1: np.ndarray, k0: np.ndarray, k1: np.ndarray
         p0, p1 = p0[order], p1[order]
     n0, n1 = _normalise(p0, k0), _normalise(p1, k1)
     thr = E_THRESHOLD_PX / np.mean([k0[0, 0], k0[1, 1], k1[0, 0], k1[1, 1]])
-    e, mask = cv2.findEssentialMat(n0, n1, np.eye(3), method=cv2.RANSAC, prob=E_CONFIDENCE, threshold=thr,
-                                   maxIters=MAX_ITERATIONS)
+    try:
+        e, mask = cv2.findEssentialMat(n0, n1, np.eye(3), method=cv2.RANSAC, prob=E_CONFIDENCE, threshold=thr,
+                                       maxIters=MAX_ITERATIONS)
+    except cv2.error:
+        # OpenCV's 5-point solver asserts on some degenerate minimal samples
+        # (solvePoly), which aborts the whole call: a failed estimate.
+        return None
     if e is None or e.shape[0] < 3 or e.shape[1] != 3:
         return None
     best = None

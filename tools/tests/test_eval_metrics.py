@@ -126,3 +126,12 @@ def test_pose_seed_shuffles_the_sampler_input():
     assert len(set(errs)) > 1 and max(errs) < 10.0
     # seed 0 keeps the order, so it is the unseeded call
     np.testing.assert_array_equal(metrics.estimate_pose(p0, p1, k, k)[0], ests[0][0])
+
+
+def test_pose_estimator_error_is_a_failed_estimate(monkeypatch):
+    def raises(*_args, **_kwargs):
+        raise cv2.error("solvePoly")
+
+    monkeypatch.setattr(metrics.cv2, "findEssentialMat", raises)
+    p = np.random.default_rng(0).uniform(0, 640, (20, 2))
+    assert metrics.estimate_pose(p, p + 1.0, np.eye(3), np.eye(3), 3) is None
