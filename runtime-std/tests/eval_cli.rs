@@ -87,6 +87,24 @@ fn tiny_hpatches(dir: &Path) {
     }
 }
 
+/// Each `[t, mean]` of `means` lies inside the `[t, min, max]` of `ranges`.
+fn assert_means_inside_ranges(means: &serde_json::Value, ranges: &serde_json::Value) {
+    let (means, ranges) = (means.as_array().unwrap(), ranges.as_array().unwrap());
+    assert_eq!(means.len(), ranges.len());
+    for (mean, range) in means.iter().zip(ranges) {
+        let m = mean[1].as_f64().unwrap();
+        let (lo, hi) = (range[1].as_f64().unwrap(), range[2].as_f64().unwrap());
+        assert!(lo <= m && m <= hi, "{mean} {range}");
+    }
+}
+
+/// `liftfeat eval hpatches DIR` followed by `extra`.
+fn eval_hpatches(dir: &Path, extra: &[&OsStr]) -> std::process::Output {
+    let mut args: Vec<&OsStr> = vec!["eval".as_ref(), "hpatches".as_ref(), dir.as_os_str()];
+    args.extend_from_slice(extra);
+    liftfeat(&args)
+}
+
 #[test]
 fn eval_hpatches_prints_the_table_and_writes_json_and_plot() {
     let dir = scratch("hpatches");
@@ -94,21 +112,18 @@ fn eval_hpatches_prints_the_table_and_writes_json_and_plot() {
     let (json, png) = (dir.join("r.json"), dir.join("r.png"));
     // The embedded (trained) model: an identity homography under a gain change
     // must be found to within 3 px.
-    let out = liftfeat(&[
-        "eval".as_ref(),
-        "hpatches".as_ref(),
-        dir.as_os_str(),
+    let extra = [
         "--json".as_ref(),
         json.as_os_str(),
         "--plot".as_ref(),
         png.as_os_str(),
-    ]);
-    let stdout = check_ok(&out);
+    ];
+    let stdout = check_ok(&eval_hpatches(&dir, &extra));
     assert!(
         stdout.contains("2 sequences, 4 pairs") && stdout.contains("MHA@3"),
         "{stdout}"
     );
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let report = read_json(&json);
     assert_eq!(report["pairs"].as_array().unwrap().len(), 4);
     assert_eq!(report["illumination"]["pairs"], 2);
     assert_eq!(report["illumination"]["mha"][0][1], 1.0, "{report}");
@@ -125,16 +140,13 @@ fn eval_hpatches_reports_the_mha_over_sampler_seeds() {
     let dir = scratch("hpatches-seeds");
     tiny_hpatches(&dir);
     let json = dir.join("r.json");
-    let out = liftfeat(&[
-        "eval".as_ref(),
-        "hpatches".as_ref(),
-        dir.as_os_str(),
+    let extra = [
         "--json".as_ref(),
         json.as_os_str(),
         "--seeds".as_ref(),
         "8".as_ref(),
-    ]);
-    let stdout = check_ok(&out);
+    ];
+    let stdout = check_ok(&eval_hpatches(&dir, &extra));
     assert!(
         stdout.contains("4 pairs, 8 seeds") && stdout.contains("range over the seeds, overall"),
         "{stdout}"
@@ -155,20 +167,11 @@ fn eval_hpatches_reports_the_mha_over_sampler_seeds() {
     };
     assert!(pairs.iter().any(varies), "{report}");
     for split in ["illumination", "viewpoint", "overall"] {
-        let ranges = report[split]["mha_range"].as_array().unwrap();
-        for (mean, range) in report[split]["mha"].as_array().unwrap().iter().zip(ranges) {
-            let m = mean[1].as_f64().unwrap();
-            let (lo, hi) = (range[1].as_f64().unwrap(), range[2].as_f64().unwrap());
-            assert!(lo <= m && m <= hi, "{split}: {mean} {range}");
-        }
+        assert_means_inside_ranges(&report[split]["mha"], &report[split]["mha_range"]);
     }
-    let zero = liftfeat(&[
-        "eval".as_ref(),
-        "hpatches".as_ref(),
-        dir.as_os_str(),
-        "--seeds=0".as_ref(),
-    ]);
-    assert!(!zero.status.success());
+    assert!(!eval_hpatches(&dir, &["--seeds=0".as_ref()])
+        .status
+        .success());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -266,12 +269,7 @@ fn eval_pairs_averages_the_auc_over_sampler_seeds() {
     assert!(errs.iter().any(|e| *e != errs[0]), "{errs:?}");
     // Seed 0 is the single-seed field; the mean AUC lies inside its range.
     assert_eq!(errs[0], report["pairs"][0]["pose_error"]);
-    let ranges = report["auc_range"].as_array().unwrap();
-    for (mean, range) in report["auc"].as_array().unwrap().iter().zip(ranges) {
-        let m = mean[1].as_f64().unwrap();
-        let (lo, hi) = (range[1].as_f64().unwrap(), range[2].as_f64().unwrap());
-        assert!(lo <= m && m <= hi, "{mean} {range}");
-    }
+    assert_means_inside_ranges(&report["auc"], &report["auc_range"]);
     assert!(!eval_pairs(&file, &["--seeds=0"]).status.success());
     std::fs::remove_dir_all(&dir).unwrap();
 }
