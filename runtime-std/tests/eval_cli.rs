@@ -87,6 +87,24 @@ fn tiny_hpatches(dir: &Path) {
     }
 }
 
+/// The JSON of a successful `--seeds` run whose table names `header` and
+/// prints the range over the seeds.
+fn seeded_report(
+    out: &std::process::Output,
+    header: &str,
+    json: &Path,
+    seeds: u64,
+) -> serde_json::Value {
+    let stdout = check_ok(out);
+    assert!(
+        stdout.contains(header) && stdout.contains("range over the seeds"),
+        "{stdout}"
+    );
+    let report = read_json(json);
+    assert_eq!(report["seeds"], seeds);
+    report
+}
+
 /// Each `[t, mean]` of `means` lies inside the `[t, min, max]` of `ranges`.
 fn assert_means_inside_ranges(means: &serde_json::Value, ranges: &serde_json::Value) {
     let (means, ranges) = (means.as_array().unwrap(), ranges.as_array().unwrap());
@@ -146,13 +164,7 @@ fn eval_hpatches_reports_the_mha_over_sampler_seeds() {
         "--seeds".as_ref(),
         "8".as_ref(),
     ];
-    let stdout = check_ok(&eval_hpatches(&dir, &extra));
-    assert!(
-        stdout.contains("4 pairs, 8 seeds") && stdout.contains("range over the seeds, overall"),
-        "{stdout}"
-    );
-    let report = read_json(&json);
-    assert_eq!(report["seeds"], 8);
+    let report = seeded_report(&eval_hpatches(&dir, &extra), "4 pairs, 8 seeds", &json, 8);
     let pairs = report["pairs"].as_array().unwrap();
     for pair in pairs {
         let errs = pair["seed_corner_errors"].as_array().unwrap();
@@ -202,11 +214,18 @@ fn write_stereo_pairs(dir: &Path, rot0: u32) -> PathBuf {
     file
 }
 
-#[test]
-fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
-    let dir = scratch("pairs");
+/// A scratch folder `name` with the stereo pairs file (no rotation) and the
+/// path for its JSON report: (folder, pairs file, JSON path).
+fn stereo_set(name: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let dir = scratch(name);
     let file = write_stereo_pairs(&dir, 0);
     let json = dir.join("p.json");
+    (dir, file, json)
+}
+
+#[test]
+fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
+    let (dir, file, json) = stereo_set("pairs");
     let json_arg = json.to_str().unwrap();
     let out = eval_pairs(
         &file,
@@ -249,21 +268,13 @@ fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
 
 #[test]
 fn eval_pairs_averages_the_auc_over_sampler_seeds() {
-    let dir = scratch("pairs-seeds");
-    let file = write_stereo_pairs(&dir, 0);
-    let json = dir.join("p.json");
+    let (dir, file, json) = stereo_set("pairs-seeds");
     // At 3 px this pair's pose depends on the sampler (22-59 degrees apart
     // between seeds 0-2 on x86_64). Over 8 seeds it varies on any platform,
     // so all-equal errors mean the seed does not reach the sampler.
     let json_arg = json.to_str().unwrap();
     let args = ["--json", json_arg, "--epipolar-px", "3", "--seeds", "8"];
-    let stdout = check_ok(&eval_pairs(&file, &args));
-    assert!(
-        stdout.contains("8 seeds") && stdout.contains("range over the seeds"),
-        "{stdout}"
-    );
-    let report = read_json(&json);
-    assert_eq!(report["seeds"], 8);
+    let report = seeded_report(&eval_pairs(&file, &args), "1 pairs, 8 seeds", &json, 8);
     let errs = report["pairs"][0]["seed_pose_errors"].as_array().unwrap();
     assert_eq!(errs.len(), 8);
     assert!(errs.iter().any(|e| *e != errs[0]), "{errs:?}");
