@@ -40,6 +40,13 @@ QUANT_FORMATS = {"qdq": "QDQ", "qoperator": "QOperator"}
 DEFAULT_FORMAT = "qdq"
 #: Number of calibration photos used at most.
 DEFAULT_CALIBRATION = 12
+#: Node-name substrings kept in float by default: the first convolution,
+#: 1 -> 24 channels on the full-resolution image (0.8 % of the FLOPs). Its
+#: quantised input and output decide most of the keypoint drift: on 6 photos
+#: at 480x640 (n1 weights, ``tools.liftfeat.drift``) keypoint IoU goes from
+#: 0.454 (everything quantised) to 0.561, match precision from 0.755 to 0.793
+#: (fp32 0.809). The model card lists the other choices measured.
+DEFAULT_EXCLUDE = ("/conv1a/",)
 
 
 def excluded_nodes(model_path, patterns):
@@ -78,7 +85,7 @@ def input_size(model_path):
 
 
 def quantize(model_path, out_path, ops=DEFAULT_OPS, count=DEFAULT_CALIBRATION, photo_dir=PHOTO_DIR,
-             exclude=(), method=DEFAULT_METHOD, quant_format=DEFAULT_FORMAT, per_channel=True):
+             exclude=DEFAULT_EXCLUDE, method=DEFAULT_METHOD, quant_format=DEFAULT_FORMAT, per_channel=True):
     """Write the int8 model; return the calibration photos used.
 
     ``exclude``: node-name substrings kept in float. ``method``: a key of
@@ -114,7 +121,8 @@ def main(argv=None) -> int:
     parser.add_argument("--ops", default=",".join(DEFAULT_OPS), help="comma-separated op types")
     parser.add_argument("--count", type=int, default=DEFAULT_CALIBRATION, help="calibration photos")
     parser.add_argument("--photos", type=pathlib.Path, default=PHOTO_DIR)
-    parser.add_argument("--exclude", default="", help="comma-separated node-name substrings kept float")
+    parser.add_argument("--exclude", default=",".join(DEFAULT_EXCLUDE),
+                        help="comma-separated node-name substrings kept float ('' quantises every op of --ops)")
     parser.add_argument("--method", choices=sorted(CALIBRATION_METHODS), default=DEFAULT_METHOD)
     parser.add_argument("--format", choices=sorted(QUANT_FORMATS), default=DEFAULT_FORMAT,
                         help="qdq (shipped) or qoperator (QLinearConv)")

@@ -10,7 +10,7 @@ pytest.importorskip("onnxruntime")
 
 from tools.liftfeat import drift, export as ex  # noqa: E402
 from tools.liftfeat.photos import PHOTO_DIR, calibration_photos, evaluation_photos  # noqa: E402
-from tools.liftfeat.quantize import quantize  # noqa: E402
+from tools.liftfeat.quantize import DEFAULT_EXCLUDE, quantize  # noqa: E402
 from tools.liftfeat.seeded import seeded_model  # noqa: E402
 
 #: Small model size for a fast test.
@@ -45,8 +45,11 @@ def test_quantize_conv_only_qdq_and_drift(tmp_path):
     for node in graph.node:
         if node.op_type == "MatMul":  # the lifting stays float
             assert all(produced_by.get(i) is None or produced_by[i].op_type != "DequantizeLinear" for i in node.input)
-        if node.op_type == "Conv":
-            assert produced_by[node.input[1]].op_type == "DequantizeLinear"
+        if node.op_type == "Conv":  # the first convolution stays float by default
+            kept_float = any(pattern in node.name for pattern in DEFAULT_EXCLUDE)
+            weight_source = produced_by.get(node.input[1])
+            assert (weight_source is not None and weight_source.op_type == "DequantizeLinear") != kept_float, node.name
+    assert any(n.op_type == "Conv" and "/conv1a/" in n.name for n in graph.node)
     size, rows = drift.measure(f32, int8, count=1)
     assert size == (H, W) and len(rows) == 1
     assert 0.0 <= rows[0]["iou"] <= 1.0 and rows[0]["kp_f32"] > 0
@@ -54,12 +57,23 @@ def test_quantize_conv_only_qdq_and_drift(tmp_path):
     assert "IoU" in text and set(mean) >= {"iou", "agreement"}
 
 
+def test_quantize_without_exclusions_quantises_every_conv(tmp_path):
+    f32 = tmp_path / "f32.onnx"
+    int8 = tmp_path / "int8.onnx"
+    ex.export(seeded_model(3), f32, H, W)
+    quantize(f32, int8, count=1, exclude=())
+    graph = onnx.load(str(int8)).graph
+    produced_by = {o: n for n in graph.node for o in n.output}
+    convs = [n for n in graph.node if n.op_type == "Conv"]
+    assert convs and all(produced_by[n.input[1]].op_type == "DequantizeLinear" for n in convs)
+
+
 @needs_photos
 def test_quantize_qoperator_per_tensor(tmp_path):
     f32 = tmp_path / "f32.onnx"
     int8 = tmp_path / "int8.onnx"
     ex.export(seeded_model(3), f32, H, W)
-    quantize(f32, int8, count=1, quant_format="qoperator", per_channel=False)
+    quantize(f32, int8, count=1, exclude=(), quant_format="qoperator", per_channel=False)
     graph = onnx.load(str(int8)).graph
     ops = collections.Counter(n.op_type for n in graph.node)
     assert ops["QLinearConv"] > 0 and ops["Conv"] == 0
