@@ -57,6 +57,7 @@ def test_quantize_conv_only_qdq_and_drift(tmp_path):
     assert "IoU" in text and set(mean) >= {"iou", "agreement"}
 
 
+@needs_photos
 def test_quantize_without_exclusions_quantises_every_conv(tmp_path):
     f32 = tmp_path / "f32.onnx"
     int8 = tmp_path / "int8.onnx"
