@@ -20,6 +20,7 @@ use core::arch::x86_64::{
     __m512i, _mm512_dpbusd_epi32, _mm512_loadu_si512, _mm512_set1_epi32, _mm512_storeu_si512,
 };
 
+use super::cols_x86;
 use super::kernel_i8::I8;
 use super::lanes_x86::{self, Lanes};
 use super::sweep::{self, Kernel};
@@ -42,18 +43,21 @@ const ROW_TILE: usize = 4;
 const COL_TILE: usize = NV * LANES;
 const _: () = assert!(COL_TILE <= MAX_COL_TILE);
 
-/// Whether this CPU runs [`sweep`]: AVX-512 F, BW and VNNI, detected once by
-/// `std` (cached by its CPUID probe), or enabled at compile time.
+/// Whether this CPU runs [`sweep`]: AVX-512 F, BW and VNNI (and AVX2, for
+/// the column bests), detected once by `std` (cached by its CPUID probe),
+/// or enabled at compile time.
 fn available() -> bool {
     #[cfg(feature = "std")]
     {
-        std::is_x86_feature_detected!("avx512f")
+        std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("avx512f")
             && std::is_x86_feature_detected!("avx512bw")
             && std::is_x86_feature_detected!("avx512vnni")
     }
     #[cfg(not(feature = "std"))]
     {
         cfg!(all(
+            target_feature = "avx2",
             target_feature = "avx512f",
             target_feature = "avx512bw",
             target_feature = "avx512vnni"
@@ -67,8 +71,8 @@ pub(super) fn try_sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) -> b
     if !available() || !tiled::fits::<Vnni>(dim) {
         return false;
     }
-    // SAFETY: `available` has checked that the CPU executes AVX-512 F, BW
-    // and VNNI instructions, the features `sweep` is compiled for.
+    // SAFETY: `available` has checked that the CPU executes AVX2 and AVX-512
+    // F, BW and VNNI instructions, the features `sweep` is compiled for.
     unsafe { sweep(a, b, dim, ws) };
     true
 }
@@ -76,8 +80,8 @@ pub(super) fn try_sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) -> b
 /// The tiled sweep compiled for AVX-512 VNNI.
 ///
 /// # Safety
-/// The CPU must support AVX-512 F, BW and VNNI.
-#[target_feature(enable = "avx512f,avx512bw,avx512vnni")]
+/// The CPU must support AVX2 and AVX-512 F, BW and VNNI.
+#[target_feature(enable = "avx2,avx512f,avx512bw,avx512vnni")]
 unsafe fn sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
     tiled::sweep::<Vnni, ROW_TILE, COL_TILE>(a, b, dim, ws);
 }
@@ -154,6 +158,8 @@ impl Kernel for Vnni {
         }
         lanes_x86::tile::<Zmm, NV, R, C>(a, data, panel, Some(start))
     }
+
+    cols_x86::vector_cols!();
 
     /// Only through the checked entry point; never compiled without it.
     fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
