@@ -17,9 +17,18 @@ use super::workspace::Split;
 pub(crate) const PANEL_GROUPS: usize = 64;
 /// Most columns per panel any kernel uses.
 pub(crate) const MAX_COL_TILE: usize = 32;
-/// Words in the stack block of panels (8 KiB): at least one panel of
+/// Largest panels (`PANEL_GROUPS x MAX_COL_TILE` words) per stack block:
+/// 32 KiB on x86-64, where fewer, wider blocks repack the rows of `a` less
+/// often (BENCHMARKS.md, session 17: int8 and f32 sweeps 10-30 % faster),
+/// 8 KiB elsewhere, for microcontroller stacks.
+#[cfg(target_arch = "x86_64")]
+const BLOCK_PANELS: usize = 4;
+/// See the x86-64 value.
+#[cfg(not(target_arch = "x86_64"))]
+const BLOCK_PANELS: usize = 1;
+/// Words in the stack block of panels: at least one panel of
 /// `PANEL_GROUPS x MAX_COL_TILE`.
-const BLOCK_WORDS: usize = PANEL_GROUPS * MAX_COL_TILE;
+const BLOCK_WORDS: usize = BLOCK_PANELS * PANEL_GROUPS * MAX_COL_TILE;
 
 /// One packed row of `a`.
 pub(crate) type RowWords = [u32; PANEL_GROUPS];
