@@ -79,7 +79,7 @@ pub mod preprocess;
 pub mod to_view;
 pub mod vo;
 
-pub use board::{BoardError, BoardProfile, ModelPrecision};
+pub use board::{install_host_tract_settings, BoardError, BoardProfile, HostCpu, ModelPrecision};
 #[cfg(feature = "embedded-model")]
 pub use embedded::{verify_embedded_model, EMBEDDED_MODEL, EMBEDDED_MODEL_SHA256};
 pub use error::{Error, Result};

@@ -19,6 +19,7 @@
 
 mod error;
 mod files;
+mod host;
 mod parse;
 mod pinning;
 
@@ -33,6 +34,7 @@ use crate::model::ModelConfig;
 use crate::preprocess::ResizeMode;
 
 pub use error::BoardError;
+pub use host::{install_host_tract_settings, HostCpu};
 pub use pinning::{available_cores, pin_current_thread, pinned_pool};
 
 use error::format_cores;

@@ -41,9 +41,15 @@ pub(super) fn parse_cores(s: &str) -> Result<CoreList, String> {
 impl CommonArgs {
     /// Reads `--board`, applies the explicit flags over it, prints the
     /// settings in force on stderr and installs them (tract settings, pinned
-    /// pool, calling thread). Without `--board`, does nothing.
+    /// pool, calling thread). Without `--board`, installs the host CPU's
+    /// tract settings ([`liftfeat::install_host_tract_settings`]).
     pub(super) fn apply_board(&mut self) -> Result<(), CliError> {
         let Some(name) = &self.board else {
+            for (knob, value) in liftfeat::install_host_tract_settings()? {
+                eprintln!(
+                    "host CPU: tract {knob}={value} (measured faster here; set {knob} to override)"
+                );
+            }
             return Ok(());
         };
         let mut profile = BoardProfile::by_name(name)?;
