@@ -142,6 +142,45 @@ fn run(args: &[&str]) -> (bool, String, String) {
 }
 
 #[test]
+fn without_a_board_the_host_cpu_settings_are_installed_below_the_environment() {
+    let model = model();
+    let args = [
+        "bench",
+        "--size",
+        "160x120",
+        "--iters",
+        "1",
+        "--model",
+        model.to_str().unwrap(),
+    ];
+    let expected = liftfeat::HostCpu::detect()
+        .map(|cpu| cpu.tract_settings())
+        .unwrap_or_default();
+    let env_set = std::env::var_os("TRACT_CPU_ISA").is_some();
+    let (ok, stdout, stderr) = run(&args);
+    assert!(ok, "{stdout}{stderr}");
+    for (knob, value) in &expected {
+        let line = format!("host CPU: tract {knob}={value}");
+        assert_eq!(stderr.contains(&line), !env_set, "{stderr}");
+    }
+    if expected.is_empty() {
+        assert!(!stderr.contains("host CPU"), "{stderr}");
+    }
+    // A TRACT_CPU_ISA variable wins: nothing is installed or printed. (Only
+    // natively: removing a feature is safe on every CPU.)
+    if std::env::var_os("LIFTFEAT_CLI_RUNNER").is_none() {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_liftfeat"))
+            .args(args)
+            .env("TRACT_CPU_ISA", "-avx512f")
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        assert!(!stderr.contains("host CPU"), "{stderr}");
+    }
+}
+
+#[test]
 fn board_sets_threads_and_top_k_and_flags_override_it() {
     let model = model();
     let model = model.to_str().unwrap();
