@@ -262,3 +262,57 @@ fn unknown_board_or_unavailable_cores_fail_with_the_reason() {
     assert!(!ok, "--cores needs --board");
     assert!(stderr.contains("--board"), "{stderr}");
 }
+
+#[test]
+fn compiled_model_matches_as_its_onnx_and_refuses_another_size() {
+    let dir = scratch("compile");
+    let compiled = dir.join("m.lfc");
+    let out = liftfeat(&[
+        "compile".as_ref(),
+        "--size".as_ref(),
+        "160x120".as_ref(),
+        "--model".as_ref(),
+        model().as_os_str(),
+        "--out".as_ref(),
+        compiled.as_os_str(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("input 160x128"), "{stdout}");
+    let (l, r) = (image("left"), image("right"));
+    let paths = [l.to_str().unwrap(), r.to_str().unwrap()];
+    let (ok, stdout, stderr) = run(&[
+        "match",
+        paths[0],
+        paths[1],
+        "--model",
+        compiled.to_str().unwrap(),
+        "--top-k",
+        "0",
+    ]);
+    assert!(ok, "{stdout}{stderr}");
+    // The same counts as the ONNX in match_prints_a_summary_and_writes_picture_and_json.
+    assert!(
+        stdout.contains("395 keypoints") && stdout.contains("208 matches"),
+        "{stdout}"
+    );
+    let (ok, _, stderr) = run(&[
+        "bench",
+        "--size",
+        "320x240",
+        "--iters",
+        "1",
+        "--model",
+        compiled.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("compiled model") && stderr.contains("160x128"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

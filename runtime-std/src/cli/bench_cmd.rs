@@ -59,7 +59,8 @@ pub struct BenchArgs {
     pub(super) common: CommonArgs,
 }
 
-fn parse_size(s: &str) -> Result<(usize, usize), String> {
+/// Parses `WIDTHxHEIGHT` (both positive).
+pub(super) fn parse_size(s: &str) -> Result<(usize, usize), String> {
     let (w, h) = s
         .split_once('x')
         .ok_or_else(|| format!("expected WIDTHxHEIGHT, got {s}"))?;

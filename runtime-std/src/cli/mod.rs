@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod board_args;
+mod compile_cmd;
 mod eval_cmd;
 mod extract_cmd;
 mod extractors;
@@ -48,12 +49,15 @@ enum Command {
     Eval(eval_cmd::EvalArgs),
     /// Frame-to-frame visual odometry over a folder of frames.
     Vo(vo_cmd::VoArgs),
+    /// Compile a model for one input size: a file `--model` loads faster.
+    Compile(compile_cmd::CompileArgs),
 }
 
 /// Options shared by every subcommand.
 #[derive(Args, Debug, Clone)]
 pub struct CommonArgs {
-    /// ONNX model to use instead of the embedded default.
+    /// ONNX model (or one compiled by `liftfeat compile`) to use instead of
+    /// the embedded default.
     #[arg(long, value_name = "PATH")]
     model: Option<PathBuf>,
     /// Keypoints kept per image, best first; 0 keeps every keypoint above the
@@ -114,6 +118,7 @@ pub fn run() -> Result<(), CliError> {
         Command::Bench(a) => bench_cmd::run(&a),
         Command::Eval(a) => eval_cmd::run(&a),
         Command::Vo(a) => vo_cmd::run(&a),
+        Command::Compile(a) => compile_cmd::run(&a),
     }
 }
 
@@ -126,6 +131,7 @@ impl Command {
             Command::Bench(a) => &mut a.common,
             Command::Eval(a) => eval_cmd::common_mut(a),
             Command::Vo(a) => &mut a.common,
+            Command::Compile(a) => &mut a.common,
         }
     }
 }

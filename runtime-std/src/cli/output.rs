@@ -73,7 +73,8 @@ impl MatchReport {
     }
 }
 
-fn write(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+/// Writes `bytes` to `path`.
+pub fn write(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
     std::fs::write(path, bytes).map_err(|e| CliError::Write {
         path: path.to_path_buf(),
         reason: e.to_string(),

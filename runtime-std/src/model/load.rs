@@ -30,11 +30,11 @@ pub(super) struct Loaded {
     pub timings: LoadTimings,
 }
 
-fn invalid(e: tract_onnx::prelude::TractError) -> Error {
+pub(super) fn invalid(e: tract_onnx::prelude::TractError) -> Error {
     Error::ModelInvalid(format!("{e:#}"))
 }
 
-fn shape_err(
+pub(super) fn shape_err(
     what: impl Into<String>,
     expected: impl Into<String>,
     found: impl Into<String>,
@@ -83,7 +83,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
 /// Runs one tract stage on untrusted graph data; a panic inside tract (one
 /// the checks before it did not foresee) becomes [`Error::ModelInvalid`].
 /// Only where panics unwind: the board profiles' `panic = "abort"` aborts.
-fn unwind_to_error<T>(
+pub(super) fn unwind_to_error<T>(
     stage: &str,
     f: impl FnOnce() -> tract_onnx::prelude::TractResult<T>,
 ) -> Result<T> {
@@ -103,7 +103,7 @@ fn unwind_to_error<T>(
 }
 
 /// A private tract thread pool for `threads > 1`, none (the calling thread) otherwise.
-fn executor(threads: usize) -> Result<Option<Executor>> {
+pub(super) fn executor(threads: usize) -> Result<Option<Executor>> {
     if threads <= 1 {
         return Ok(None);
     }
@@ -120,7 +120,7 @@ fn executor(threads: usize) -> Result<Option<Executor>> {
 
 /// Checks the single `image` input (`1 x 1 x ? x ?`, f32 or untyped) and
 /// pins it to `1 x 1 x H x W`.
-fn pin_input(model: InferenceModel, input: GridSize) -> Result<InferenceModel> {
+pub(super) fn pin_input(model: InferenceModel, input: GridSize) -> Result<InferenceModel> {
     let outlets = model.input_outlets().map_err(invalid)?;
     if outlets.len() != 1 {
         return Err(shape_err(
@@ -173,7 +173,7 @@ fn pin_input(model: InferenceModel, input: GridSize) -> Result<InferenceModel> {
 }
 
 /// Finds the three named outputs and checks their types and shapes.
-fn check_outputs(model: &TypedModel, input: GridSize) -> Result<OutputIndex> {
+pub(super) fn check_outputs(model: &TypedModel, input: GridSize) -> Result<OutputIndex> {
     let outlets = model.output_outlets().map_err(invalid)?;
     let names: Vec<String> = outlets
         .iter()

@@ -8,6 +8,7 @@
 //! matrix products can also use a thread pool of their own
 //! ([`ModelConfig::threads`]).
 
+mod compiled;
 pub mod integrity;
 mod load;
 mod outputs;
@@ -136,7 +137,8 @@ impl Model {
         Self::from_bytes(&bytes, config)
     }
 
-    /// Loads an ONNX model held in memory.
+    /// Loads an ONNX model held in memory, or a compiled model
+    /// ([`Model::compile`]) whose input size is that of `config`.
     ///
     /// # Errors
     /// [`Error::InputSize`] for a bad `config`, [`Error::ModelInvalid`] if the
@@ -145,7 +147,11 @@ impl Model {
     /// if the thread pool cannot be created.
     pub fn from_bytes(bytes: &[u8], config: ModelConfig) -> Result<Self> {
         config.validate()?;
-        let loaded = load::load(bytes, &config)?;
+        let loaded = if compiled::is_compiled(bytes) {
+            compiled::load(bytes, &config)?
+        } else {
+            load::load(bytes, &config)?
+        };
         let state = loaded
             .plan
             .spawn()
@@ -171,6 +177,23 @@ impl Model {
     pub fn embedded(config: ModelConfig) -> Result<Self> {
         crate::embedded::verify_embedded_model()?;
         Self::from_bytes(crate::embedded::EMBEDDED_MODEL, config)
+    }
+
+    /// Compiles an ONNX model for the input size of `config`: the bytes of
+    /// a file that [`Model::from_bytes`] and [`Model::from_path`] load with
+    /// tract's code generation only, skipping ONNX parsing, typing and
+    /// decluttering (faster; BENCHMARKS.md, "Compiled models"). The file holds one
+    /// input size and is read only by this liftfeat version; its header
+    /// carries the SHA-256 of the graph, checked at load. Only float graphs
+    /// compile: tract 0.23 cannot store int8 QDQ graphs as NNEF.
+    ///
+    /// # Errors
+    /// [`Error::InputSize`] for a bad `config`, otherwise as
+    /// [`Model::from_bytes`] for the ONNX bytes, and
+    /// [`Error::ModelInvalid`] for a graph that tract cannot store.
+    pub fn compile(onnx: &[u8], config: ModelConfig) -> Result<Vec<u8>> {
+        config.validate()?;
+        compiled::compile(onnx, &config)
     }
 
     /// A second model sharing this one's optimised plan, with its own run

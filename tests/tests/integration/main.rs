@@ -9,6 +9,7 @@
 
 mod support;
 
+mod compiled;
 mod concurrency;
 mod degenerate;
 mod errors;

@@ -1,0 +1,40 @@
+//! `liftfeat compile`: an ONNX model compiled for one input size
+//! ([`liftfeat::Model::compile`]), which `--model` then loads faster.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use liftfeat::{Model, ModelConfig};
+
+use super::bench_cmd::parse_size;
+use super::{output, CliError, CommonArgs};
+
+/// Arguments of `liftfeat compile`.
+#[derive(Args, Debug)]
+pub struct CompileArgs {
+    /// Image size WIDTHxHEIGHT the compiled model runs at (each side padded
+    /// up to a multiple of 32, as for any image).
+    #[arg(long, value_parser = parse_size)]
+    size: (usize, usize),
+    /// Where to write the compiled model.
+    #[arg(long, value_name = "PATH")]
+    out: PathBuf,
+    #[command(flatten)]
+    pub(super) common: CommonArgs,
+}
+
+/// Compiles `--model` (or the embedded model) and writes it to `--out`.
+pub fn run(args: &CompileArgs) -> Result<(), CliError> {
+    let (width, height) = args.size;
+    let config = ModelConfig::for_image(width, height);
+    let compiled = Model::compile(&args.common.model_bytes()?, config)?;
+    output::write(&args.out, &compiled)?;
+    println!(
+        "wrote {} ({} bytes): input {}x{}; load it with --model",
+        args.out.display(),
+        compiled.len(),
+        config.input.width,
+        config.input.height
+    );
+    Ok(())
+}

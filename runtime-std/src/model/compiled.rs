@@ -1,0 +1,202 @@
+//! Compiled models: the graph for one input size, already typed and
+//! decluttered by tract and stored as NNEF, so that loading it is reading
+//! plus tract's code generation only (faster than ONNX; BENCHMARKS.md,
+//! "Compiled models" of session 18).
+//!
+//! File layout: the line [`MAGIC`], then `key value` lines (the format
+//! version, the liftfeat version that wrote it, the input height and width,
+//! and the SHA-256 of the payload), an empty line, and the payload: tract's
+//! NNEF tar of the graph. A file is refused when it was written by another
+//! liftfeat version (tract's NNEF extensions are not a stable format), for
+//! another input size, or when its payload does not match its digest.
+
+use std::io::Cursor;
+use std::time::Instant;
+
+use tract_onnx::prelude::{Framework, InferenceModelExt, RunOptions, TypedModel};
+use tract_onnx::WithOnnx;
+
+use super::integrity::sha256_hex;
+use super::load::{
+    check_outputs, executor, invalid, pin_input, shape_err, unwind_to_error, Loaded,
+};
+use super::proto_check;
+use super::{LoadTimings, ModelConfig};
+use crate::error::{Error, Result};
+
+/// First line of every compiled model.
+pub const MAGIC: &str = "liftfeat compiled model";
+/// Version of this layout.
+const FORMAT_VERSION: &str = "1";
+/// The liftfeat version that writes and reads compiled models.
+const PRODUCER: &str = env!("CARGO_PKG_VERSION");
+/// Most header bytes read before the empty line.
+const MAX_HEADER: usize = 1024;
+/// Header keys, in the order written.
+const KEY_FORMAT: &str = "format";
+const KEY_PRODUCER: &str = "liftfeat";
+const KEY_HEIGHT: &str = "height";
+const KEY_WIDTH: &str = "width";
+const KEY_DIGEST: &str = "sha256";
+
+/// Whether `bytes` start like a compiled model.
+pub(super) fn is_compiled(bytes: &[u8]) -> bool {
+    bytes.starts_with(MAGIC.as_bytes())
+}
+
+/// Compiles an ONNX graph for the input size of `config` (its threads do
+/// not matter): checked, typed and decluttered as [`super::Model::from_bytes`]
+/// does, then written as a compiled model.
+pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
+    let framework = tract_onnx::onnx();
+    let proto = framework
+        .proto_model_for_read(&mut Cursor::new(onnx))
+        .map_err(invalid)?;
+    proto_check::check(&proto)?;
+    let model = unwind_to_error("parsing", || framework.model_for_proto_model(&proto))?;
+    let model = pin_input(model, config.input)?;
+    let typed = unwind_to_error("type analysis", || model.into_typed())?;
+    check_outputs(&typed, config.input)?;
+    let decluttered = unwind_to_error("decluttering", || typed.into_decluttered())?;
+    let mut payload = Vec::new();
+    tract_nnef::nnef()
+        .with_onnx()
+        .write_to_tar(&decluttered, &mut payload)
+        .map_err(|e| {
+            Error::ModelInvalid(format!(
+                "tract cannot store this graph as NNEF (int8 QDQ graphs, for one, \
+                 cannot be compiled; load their ONNX): {e:#}"
+            ))
+        })?;
+    let header = format!(
+        "{MAGIC}\n{KEY_FORMAT} {FORMAT_VERSION}\n{KEY_PRODUCER} {PRODUCER}\n\
+         {KEY_HEIGHT} {}\n{KEY_WIDTH} {}\n{KEY_DIGEST} {}\n\n",
+        config.input.height,
+        config.input.width,
+        sha256_hex(&payload)
+    );
+    let mut out = header.into_bytes();
+    out.extend_from_slice(&payload);
+    Ok(out)
+}
+
+/// The header fields and the payload of a compiled model.
+struct Parts<'b> {
+    height: usize,
+    width: usize,
+    digest: String,
+    payload: &'b [u8],
+}
+
+fn refused(why: impl std::fmt::Display) -> Error {
+    Error::ModelInvalid(format!("compiled model: {why}"))
+}
+
+/// Splits and checks the header (not yet the digest).
+fn parts(bytes: &[u8]) -> Result<Parts<'_>> {
+    let end = bytes
+        .windows(2)
+        .take(MAX_HEADER)
+        .position(|w| w == b"\n\n")
+        .ok_or_else(|| refused(format!("no header end within the first {MAX_HEADER} bytes")))?;
+    let header = std::str::from_utf8(&bytes[..end]).map_err(|_| refused("header is not UTF-8"))?;
+    let mut lines = header.lines();
+    if lines.next() != Some(MAGIC) {
+        return Err(refused("bad first line"));
+    }
+    let mut field = |key: &str| -> Result<String> {
+        let line = lines
+            .next()
+            .ok_or_else(|| refused(format!("header ends before `{key}`")))?;
+        match line.split_once(' ') {
+            Some((k, v)) if k == key => Ok(v.to_string()),
+            _ => Err(refused(format!("expected `{key} ...`, found `{line}`"))),
+        }
+    };
+    let format = field(KEY_FORMAT)?;
+    if format != FORMAT_VERSION {
+        return Err(refused(format!(
+            "format {format}, this library reads {FORMAT_VERSION}"
+        )));
+    }
+    let producer = field(KEY_PRODUCER)?;
+    if producer != PRODUCER {
+        return Err(refused(format!(
+            "written by liftfeat {producer}, this is {PRODUCER}: compile it again (`liftfeat compile`)"
+        )));
+    }
+    let side = |key: &str, v: String| {
+        v.parse::<usize>()
+            .map_err(|_| refused(format!("bad {key} `{v}`")))
+    };
+    let height = side(KEY_HEIGHT, field(KEY_HEIGHT)?)?;
+    let width = side(KEY_WIDTH, field(KEY_WIDTH)?)?;
+    let digest = field(KEY_DIGEST)?;
+    Ok(Parts {
+        height,
+        width,
+        digest,
+        payload: &bytes[end + 2..],
+    })
+}
+
+/// Loads a compiled model for `config`, whose input size must be the
+/// compiled one.
+pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
+    let t0 = Instant::now();
+    let parts = parts(bytes)?;
+    if (parts.height, parts.width) != (config.input.height, config.input.width) {
+        return Err(shape_err(
+            "input of the compiled model",
+            format!(
+                "{}x{} (width x height asked for)",
+                config.input.width, config.input.height
+            ),
+            format!(
+                "{}x{} (compile it for this size)",
+                parts.width, parts.height
+            ),
+        ));
+    }
+    let found = sha256_hex(parts.payload);
+    if found != parts.digest {
+        return Err(Error::ModelChecksum {
+            model: "compiled model".to_string(),
+            expected: parts.digest,
+            found,
+            listed_in: "its header".to_string(),
+        });
+    }
+    let payload = parts.payload;
+    let model: TypedModel = unwind_to_error("reading the compiled graph", || {
+        tract_nnef::nnef()
+            .with_onnx()
+            .model_for_read(&mut Cursor::new(payload))
+    })
+    .map_err(|e| match e {
+        Error::ModelInvalid(why) => refused(format!("cannot read its graph: {why}")),
+        other => other,
+    })?;
+    let t1 = Instant::now();
+    let index = check_outputs(&model, config.input)?;
+    let t2 = Instant::now();
+    let options = RunOptions {
+        executor: executor(config.threads)?,
+        ..RunOptions::default()
+    };
+    let mut model = model;
+    unwind_to_error("optimisation", || model.optimize())?;
+    let plan = model
+        .into_runnable_with_options(&options)
+        .map_err(invalid)?;
+    let t3 = Instant::now();
+    Ok(Loaded {
+        plan,
+        index,
+        timings: LoadTimings {
+            parse: t1 - t0,
+            typing: t2 - t1,
+            optimise: t3 - t2,
+        },
+    })
+}

@@ -1,0 +1,181 @@
+//! Compiled models (`Model::compile`): the same outputs as the ONNX they
+//! come from, and a clear error for every way the file can be wrong.
+// Helpers outside #[test] functions fail the test by panicking, as tests do.
+#![allow(clippy::unwrap_used, clippy::panic)]
+
+use liftfeat::model::integrity::sha256_hex;
+use liftfeat::{Error, Model, ModelConfig};
+use liftfeat_core::backend::Backend;
+use liftfeat_core::view::Logits;
+use liftfeat_tests::Fixture;
+
+fn seeded_config(f: &Fixture) -> ModelConfig {
+    let p = f.manifest.padded_size;
+    ModelConfig::new(p.height, p.width)
+}
+
+fn compiled_seeded(f: &Fixture) -> Vec<u8> {
+    let onnx = std::fs::read(f.model_path()).unwrap();
+    Model::compile(&onnx, seeded_config(f)).unwrap()
+}
+
+/// Every output value of one inference, in a fixed order.
+fn outputs(model: &mut Model, input: &[f32]) -> Vec<f32> {
+    let out = model.infer(input).unwrap();
+    let Logits::F32(logits) = out.logits else {
+        panic!("f32 logits expected")
+    };
+    let mut all = out.descriptors.as_slice().to_vec();
+    all.extend_from_slice(logits.as_slice());
+    for c in 0..3 {
+        all.extend_from_slice(out.normals.channel(c));
+    }
+    all
+}
+
+/// Index where the header's empty line ends (the payload starts).
+fn payload_start(bytes: &[u8]) -> usize {
+    bytes.windows(2).position(|w| w == b"\n\n").unwrap() + 2
+}
+
+/// `bytes` with header line `key ...` (after the first line) replaced by
+/// `key value`.
+fn with_header_field(bytes: &[u8], key: &str, value: &str) -> Vec<u8> {
+    let start = payload_start(bytes);
+    let header = std::str::from_utf8(&bytes[..start - 2]).unwrap();
+    let mut lines = header.lines();
+    let mut edited = format!("{}\n", lines.next().unwrap());
+    for l in lines {
+        match l.split_once(' ') {
+            Some((k, _)) if k == key => edited.push_str(&format!("{key} {value}\n")),
+            _ => edited.push_str(&format!("{l}\n")),
+        }
+    }
+    let mut out = edited.into_bytes();
+    out.extend_from_slice(&bytes[start - 1..]);
+    out
+}
+
+fn invalid_message(bytes: &[u8], config: ModelConfig) -> String {
+    match Model::from_bytes(bytes, config) {
+        Err(Error::ModelInvalid(why)) => why,
+        other => panic!("expected ModelInvalid, got {:?}", other.err()),
+    }
+}
+
+#[test]
+fn compiled_model_gives_the_onnx_outputs_exactly() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let mut from_onnx = Model::from_path(f.model_path(), seeded_config(&f)).unwrap();
+    let mut from_compiled = Model::from_bytes(&compiled, seeded_config(&f)).unwrap();
+    for side in ["left", "right"] {
+        let input = f.f32(&format!("{side}/input")).data;
+        let a = outputs(&mut from_onnx, &input);
+        let b = outputs(&mut from_compiled, &input);
+        assert_eq!(a.len(), b.len());
+        let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+        assert_eq!(differing, 0, "{side}: {differing} values differ");
+    }
+}
+
+#[test]
+fn compiled_model_loads_from_a_file() {
+    let f = Fixture::seeded();
+    let path = std::env::temp_dir().join(format!("liftfeat-compiled-{}.lfc", std::process::id()));
+    std::fs::write(&path, compiled_seeded(&f)).unwrap();
+    let model = Model::from_path(&path, seeded_config(&f));
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!(model.unwrap().config().input, seeded_config(&f).input);
+}
+
+#[test]
+fn compiled_model_refuses_another_input_size() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let p = f.manifest.padded_size;
+    let other = ModelConfig::new(p.height + 32, p.width);
+    let err = Model::from_bytes(&compiled, other).unwrap_err();
+    let Error::ModelShape { what, found, .. } = &err else {
+        panic!("{err}")
+    };
+    assert!(what.contains("compiled model"), "{err}");
+    assert!(
+        found.contains(&format!("{}x{}", p.width, p.height)),
+        "{err}"
+    );
+}
+
+#[test]
+fn changed_payload_fails_its_digest() {
+    let f = Fixture::seeded();
+    let mut compiled = compiled_seeded(&f);
+    let at = payload_start(&compiled) + (compiled.len() - payload_start(&compiled)) / 2;
+    compiled[at] ^= 1;
+    let err = Model::from_bytes(&compiled, seeded_config(&f)).unwrap_err();
+    assert!(matches!(err, Error::ModelChecksum { .. }), "{err}");
+    let mut truncated = compiled_seeded(&f);
+    truncated.truncate(truncated.len() - 1);
+    let err = Model::from_bytes(&truncated, seeded_config(&f)).unwrap_err();
+    assert!(matches!(err, Error::ModelChecksum { .. }), "{err}");
+}
+
+#[test]
+fn garbage_payload_with_a_matching_digest_is_invalid() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let start = payload_start(&compiled);
+    let mut bytes = compiled[..start].to_vec();
+    let garbage = b"not a tar archive at all".repeat(40);
+    bytes.extend_from_slice(&garbage);
+    let bytes = with_header_field(&bytes, "sha256", &sha256_hex(&garbage));
+    let why = invalid_message(&bytes, seeded_config(&f));
+    assert!(
+        why.contains("compiled model: cannot read its graph"),
+        "{why}"
+    );
+}
+
+#[test]
+fn another_version_or_format_is_refused_with_the_fix() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let why = invalid_message(
+        &with_header_field(&compiled, "liftfeat", "0.0.1"),
+        seeded_config(&f),
+    );
+    assert!(
+        why.contains("0.0.1") && why.contains("liftfeat compile"),
+        "{why}"
+    );
+    let why = invalid_message(
+        &with_header_field(&compiled, "format", "2"),
+        seeded_config(&f),
+    );
+    assert!(why.contains("format 2"), "{why}");
+    let why = invalid_message(
+        &with_header_field(&compiled, "height", "x"),
+        seeded_config(&f),
+    );
+    assert!(why.contains("bad height"), "{why}");
+}
+
+#[test]
+fn header_without_an_end_is_refused() {
+    let f = Fixture::seeded();
+    let mut bytes = b"liftfeat compiled model\n".to_vec();
+    bytes.extend(std::iter::repeat_n(b'a', 4096));
+    let why = invalid_message(&bytes, seeded_config(&f));
+    assert!(why.contains("no header end"), "{why}");
+    let why = invalid_message(b"liftfeat compiled model", seeded_config(&f));
+    assert!(why.contains("no header end"), "{why}");
+}
+
+#[test]
+fn compiling_a_broken_onnx_is_the_load_error() {
+    let f = Fixture::seeded();
+    let err = Model::compile(b"not an onnx file", seeded_config(&f)).unwrap_err();
+    assert!(matches!(err, Error::ModelInvalid(_)), "{err}");
+    let err = Model::compile(&[], ModelConfig::new(120, 160)).unwrap_err();
+    assert!(matches!(err, Error::InputSize { .. }), "{err}");
+}
