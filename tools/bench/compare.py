@@ -16,6 +16,9 @@ machine load hits all of them alike):
   MNN 4096 x 4096 f32 / int8 on synthetic descriptors), built in release
   beforehand (``cargo build --release -p liftfeat``).
 
+``--compiled`` adds our fp32 graph compiled for ``--size`` by ``liftfeat
+compile`` (faster to load), in the same rounds.
+
 ``--tract-knob KEY=VALUE`` (repeatable) adds our runtime once more per
 graph with that tract setting in its environment, e.g. ``TRACT_AMX_BF16=1``
 (tract's opt-in AMX bf16 kernels for f32 matmul), in the same rounds.
@@ -144,9 +147,13 @@ def parse_knob(text):
     return key, value
 
 
-def our_variants(args):
-    """{label: (graph, env)}: each graph plain and with each ``--tract-knob``."""
+def our_variants(args, compiled=None):
+    """{label: (graph, env)}: each graph (and ``compiled``, the fp32 graph
+    compiled by ``liftfeat compile``, if given) plain and with each
+    ``--tract-knob``."""
     graphs = {"liftfeat fp32": args.onnx}
+    if compiled is not None:
+        graphs["liftfeat fp32 compiled"] = compiled
     if args.int8 is not None:
         graphs["liftfeat int8"] = args.int8
     out = {}
@@ -174,7 +181,12 @@ def measure(args):
         if args.int8 is not None and not int8_fits(args.int8, width, height):
             print(f"note: {args.int8} is not {height}x{width}; int8 rows skipped", file=sys.stderr)
             args.int8 = None
-        ours_models = our_variants(args)
+        compiled = None
+        if args.compiled:
+            compiled = pathlib.Path(tmp) / "fp32.lfc"
+            stats.run_checked([args.binary, "compile", "--size", f"{width}x{height}",
+                               "--model", args.onnx, "--out", compiled])
+        ours_models = our_variants(args, compiled)
         py = PythonEngines(args, rgb)
         py.round(WARMUP)
         per_round = {"python": {}, "ours": {}}
@@ -254,6 +266,8 @@ def main(argv=None) -> int:
     parser.add_argument("--binary", type=pathlib.Path, default=DEFAULT_BINARY, help="release liftfeat binary")
     parser.add_argument("--tract-knob", type=parse_knob, action="append", default=[],
                         metavar="TRACT_NAME=VALUE", help="also run ours with this tract setting (repeatable)")
+    parser.add_argument("--compiled", action="store_true",
+                        help="also run the fp32 graph compiled for --size (liftfeat compile)")
     parser.add_argument("--json-out", type=pathlib.Path, help="also write every measurement here")
     args = parser.parse_args(argv)
     if str(args.int8).lower() == "none":

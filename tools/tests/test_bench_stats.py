@@ -50,3 +50,9 @@ def test_knobs_parse_and_add_one_variant_per_graph():
         "liftfeat int8": ("q.onnx", None),
         "liftfeat int8 TRACT_AMX_BF16=1": ("q.onnx", {"TRACT_AMX_BF16": "1"}),
     }
+    args.tract_knob = []
+    assert our_variants(args, "f.lfc") == {
+        "liftfeat fp32": ("f.onnx", None),
+        "liftfeat fp32 compiled": ("f.lfc", None),
+        "liftfeat int8": ("q.onnx", None),
+    }
