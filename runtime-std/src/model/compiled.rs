@@ -13,15 +13,15 @@
 use std::io::Cursor;
 use std::time::Instant;
 
-use tract_onnx::prelude::{Framework, InferenceModelExt, RunOptions, TypedModel};
+use tract_onnx::prelude::{Framework, InferenceModelExt, TypedModel};
 use tract_onnx::WithOnnx;
 
 use super::integrity::sha256_hex;
 use super::load::{
-    check_outputs, executor, invalid, pin_input, shape_err, unwind_to_error, Loaded,
+    check_outputs, invalid, pin_input, runnable, shape_err, unwind_to_error, Loaded,
 };
 use super::proto_check;
-use super::{LoadTimings, ModelConfig};
+use super::ModelConfig;
 use crate::error::{Error, Result};
 
 /// First line of every compiled model.
@@ -180,23 +180,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let t1 = Instant::now();
     let index = check_outputs(&model, config.input)?;
     let t2 = Instant::now();
-    let options = RunOptions {
-        executor: executor(config.threads)?,
-        ..RunOptions::default()
-    };
     let mut model = model;
     unwind_to_error("optimisation", || model.optimize())?;
-    let plan = model
-        .into_runnable_with_options(&options)
-        .map_err(invalid)?;
-    let t3 = Instant::now();
-    Ok(Loaded {
-        plan,
-        index,
-        timings: LoadTimings {
-            parse: t1 - t0,
-            typing: t2 - t1,
-            optimise: t3 - t2,
-        },
-    })
+    runnable(model, index, config.threads, [t0, t1, t2])
 }

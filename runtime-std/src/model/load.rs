@@ -61,8 +61,20 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let index = check_outputs(&typed, config.input)?;
     let t2 = Instant::now();
     let optimised = unwind_to_error("optimisation", || typed.into_optimized())?;
+    runnable(optimised, index, config.threads, [t0, t1, t2])
+}
+
+/// The runnable plan of an optimised graph on `threads`, with the load
+/// timings from `marks` (started, parsed, typed) to now.
+pub(super) fn runnable(
+    optimised: TypedModel,
+    index: OutputIndex,
+    threads: usize,
+    marks: [Instant; 3],
+) -> Result<Loaded> {
+    let [t0, t1, t2] = marks;
     let options = RunOptions {
-        executor: executor(config.threads)?,
+        executor: executor(threads)?,
         ..RunOptions::default()
     };
     let plan = optimised
@@ -103,7 +115,7 @@ pub(super) fn unwind_to_error<T>(
 }
 
 /// A private tract thread pool for `threads > 1`, none (the calling thread) otherwise.
-pub(super) fn executor(threads: usize) -> Result<Option<Executor>> {
+fn executor(threads: usize) -> Result<Option<Executor>> {
     if threads <= 1 {
         return Ok(None);
     }
