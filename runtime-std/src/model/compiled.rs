@@ -48,6 +48,9 @@ pub(super) fn is_compiled(bytes: &[u8]) -> bool {
 /// not matter): checked, typed and decluttered as [`super::Model::from_bytes`]
 /// does, then written as a compiled model.
 pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
+    if is_compiled(onnx) {
+        return Err(refused("this is compiled already; compile its ONNX"));
+    }
     let framework = tract_onnx::onnx();
     let proto = framework
         .proto_model_for_read(&mut Cursor::new(onnx))

@@ -176,6 +176,9 @@ fn compiling_a_broken_onnx_is_the_load_error() {
     let f = Fixture::seeded();
     let err = Model::compile(b"not an onnx file", seeded_config(&f)).unwrap_err();
     assert!(matches!(err, Error::ModelInvalid(_)), "{err}");
+    let compiled = compiled_seeded(&f);
+    let err = Model::compile(&compiled, seeded_config(&f)).unwrap_err();
+    assert!(err.to_string().contains("compiled already"), "{err}");
     let err = Model::compile(&[], ModelConfig::new(120, 160)).unwrap_err();
     assert!(matches!(err, Error::InputSize { .. }), "{err}");
 }
