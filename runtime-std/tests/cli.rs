@@ -267,21 +267,16 @@ fn unknown_board_or_unavailable_cores_fail_with_the_reason() {
 fn compiled_model_matches_as_its_onnx_and_refuses_another_size() {
     let dir = scratch("compile");
     let compiled = dir.join("m.lfc");
-    let out = liftfeat(&[
-        "compile".as_ref(),
-        "--size".as_ref(),
-        "160x120".as_ref(),
-        "--model".as_ref(),
-        model().as_os_str(),
-        "--out".as_ref(),
-        compiled.as_os_str(),
+    let (ok, stdout, stderr) = run(&[
+        "compile",
+        "--size",
+        "160x120",
+        "--model",
+        model().to_str().unwrap(),
+        "--out",
+        compiled.to_str().unwrap(),
     ]);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(ok, "{stdout}{stderr}");
     assert!(stdout.contains("input 160x128"), "{stdout}");
     let (l, r) = (image("left"), image("right"));
     let paths = [l.to_str().unwrap(), r.to_str().unwrap()];

@@ -13,14 +13,13 @@
 use std::io::Cursor;
 use std::time::Instant;
 
-use tract_onnx::prelude::{Framework, InferenceModelExt, TypedModel};
+use tract_onnx::prelude::{Framework, TypedModel};
 use tract_onnx::WithOnnx;
 
 use super::integrity::sha256_hex;
 use super::load::{
-    check_outputs, invalid, pin_input, runnable, shape_err, unwind_to_error, Loaded,
+    check_outputs, parse_pinned, runnable, shape_err, typed_checked, unwind_to_error, Loaded,
 };
-use super::proto_check;
 use super::ModelConfig;
 use crate::error::{Error, Result};
 
@@ -51,15 +50,8 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
     if is_compiled(onnx) {
         return Err(refused("this is compiled already; compile its ONNX"));
     }
-    let framework = tract_onnx::onnx();
-    let proto = framework
-        .proto_model_for_read(&mut Cursor::new(onnx))
-        .map_err(invalid)?;
-    proto_check::check(&proto)?;
-    let model = unwind_to_error("parsing", || framework.model_for_proto_model(&proto))?;
-    let model = pin_input(model, config.input)?;
-    let typed = unwind_to_error("type analysis", || model.into_typed())?;
-    check_outputs(&typed, config.input)?;
+    let model = parse_pinned(onnx, config.input)?;
+    let (typed, _) = typed_checked(model, config.input)?;
     let decluttered = unwind_to_error("decluttering", || typed.into_decluttered())?;
     let mut payload = Vec::new();
     tract_nnef::nnef()

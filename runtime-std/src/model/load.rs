@@ -30,7 +30,7 @@ pub(super) struct Loaded {
     pub timings: LoadTimings,
 }
 
-pub(super) fn invalid(e: tract_onnx::prelude::TractError) -> Error {
+fn invalid(e: tract_onnx::prelude::TractError) -> Error {
     Error::ModelInvalid(format!("{e:#}"))
 }
 
@@ -49,19 +49,34 @@ pub(super) fn shape_err(
 /// Parses, checks and optimises `bytes` for the input size in `config`.
 pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let t0 = Instant::now();
+    let model = parse_pinned(bytes, config.input)?;
+    let t1 = Instant::now();
+    let (typed, index) = typed_checked(model, config.input)?;
+    let t2 = Instant::now();
+    let optimised = unwind_to_error("optimisation", || typed.into_optimized())?;
+    runnable(optimised, index, config.threads, [t0, t1, t2])
+}
+
+/// Parses ONNX `bytes`, checks the graph's structure and pins its input to
+/// `input`.
+pub(super) fn parse_pinned(bytes: &[u8], input: GridSize) -> Result<InferenceModel> {
     let onnx = tract_onnx::onnx();
     let proto = onnx
         .proto_model_for_read(&mut Cursor::new(bytes))
         .map_err(invalid)?;
     proto_check::check(&proto)?;
     let model = unwind_to_error("parsing", || onnx.model_for_proto_model(&proto))?;
-    let t1 = Instant::now();
-    let model = pin_input(model, config.input)?;
+    pin_input(model, input)
+}
+
+/// Types a pinned graph and checks its outputs for `input`.
+pub(super) fn typed_checked(
+    model: InferenceModel,
+    input: GridSize,
+) -> Result<(TypedModel, OutputIndex)> {
     let typed = unwind_to_error("type analysis", || model.into_typed())?;
-    let index = check_outputs(&typed, config.input)?;
-    let t2 = Instant::now();
-    let optimised = unwind_to_error("optimisation", || typed.into_optimized())?;
-    runnable(optimised, index, config.threads, [t0, t1, t2])
+    let index = check_outputs(&typed, input)?;
+    Ok((typed, index))
 }
 
 /// The runnable plan of an optimised graph on `threads`, with the load
@@ -132,7 +147,7 @@ fn executor(threads: usize) -> Result<Option<Executor>> {
 
 /// Checks the single `image` input (`1 x 1 x ? x ?`, f32 or untyped) and
 /// pins it to `1 x 1 x H x W`.
-pub(super) fn pin_input(model: InferenceModel, input: GridSize) -> Result<InferenceModel> {
+fn pin_input(model: InferenceModel, input: GridSize) -> Result<InferenceModel> {
     let outlets = model.input_outlets().map_err(invalid)?;
     if outlets.len() != 1 {
         return Err(shape_err(
