@@ -4,15 +4,19 @@
 //! "Compiled models" of session 18).
 //!
 //! File layout: the line [`MAGIC`], then `key value` lines (the format
-//! version, the liftfeat version that wrote it, the input height and width,
-//! and the SHA-256 of the payload), an empty line, and the payload: tract's
-//! NNEF tar of the graph. A file is refused when it was written by another
-//! liftfeat version (tract's NNEF extensions are not a stable format), for
-//! another input size, or when its payload does not match its digest.
+//! version, the liftfeat and tract versions that wrote it, the input height
+//! and width, and the SHA-256 of the payload), an empty line, and the
+//! payload: tract's NNEF tar of the graph. A file is refused when it was
+//! written by another liftfeat or tract version (tract's NNEF extensions are
+//! not a stable format, and a library user's lockfile may pick another tract
+//! patch release), for another input size, or when its payload does not
+//! match its digest.
 
 use std::io::Cursor;
+use std::sync::OnceLock;
 use std::time::Instant;
 
+use tract_nnef::framework::Nnef;
 use tract_onnx::prelude::{Framework, TypedModel};
 use tract_onnx::WithOnnx;
 
@@ -26,7 +30,7 @@ use crate::error::{Error, Result};
 /// First line of every compiled model.
 pub const MAGIC: &str = "liftfeat compiled model";
 /// Version of this layout.
-const FORMAT_VERSION: &str = "1";
+const FORMAT_VERSION: &str = "2";
 /// The liftfeat version that writes and reads compiled models.
 const PRODUCER: &str = env!("CARGO_PKG_VERSION");
 /// Most header bytes read before the empty line.
@@ -34,9 +38,45 @@ const MAX_HEADER: usize = 1024;
 /// Header keys, in the order written.
 const KEY_FORMAT: &str = "format";
 const KEY_PRODUCER: &str = "liftfeat";
+const KEY_TRACT: &str = "tract";
 const KEY_HEIGHT: &str = "height";
 const KEY_WIDTH: &str = "width";
 const KEY_DIGEST: &str = "sha256";
+
+/// NNEF graph property in which tract records the version that wrote it.
+const TRACT_VERSION_PROPERTY: &str = "tract_nnef_ser_version";
+
+/// The NNEF framework with the ONNX operators this runtime's graphs use.
+fn framework() -> Nnef {
+    tract_nnef::nnef().with_onnx()
+}
+
+/// The version of the tract NNEF serializer linked into this build: the
+/// version it records in an empty graph it writes and reads back. Read once
+/// per process (it is whatever the final binary's lockfile chose).
+fn linked_tract(nnef: &Nnef) -> Result<&'static str> {
+    static VERSION: OnceLock<String> = OnceLock::new();
+    if let Some(v) = VERSION.get() {
+        return Ok(v);
+    }
+    let tar = nnef
+        .write_to_tar(&TypedModel::default(), Vec::new())
+        .map_err(|e| refused(format!("tract cannot write an empty graph: {e:#}")))?;
+    let empty = nnef
+        .model_for_read(&mut Cursor::new(tar))
+        .map_err(|e| refused(format!("tract cannot read an empty graph: {e:#}")))?;
+    let version = recorded_tract(&empty)
+        .ok_or_else(|| refused("tract records no version in the graphs it writes"))?;
+    Ok(VERSION.get_or_init(|| version))
+}
+
+/// The tract version recorded in a graph read from NNEF, if any.
+fn recorded_tract(model: &TypedModel) -> Option<String> {
+    model
+        .properties
+        .get(TRACT_VERSION_PROPERTY)
+        .and_then(|t| t.as_plain_ram()?.to_scalar::<String>().ok().cloned())
+}
 
 /// Whether `bytes` start like a compiled model.
 pub(super) fn is_compiled(bytes: &[u8]) -> bool {
@@ -53,19 +93,18 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
     let model = parse_pinned(onnx, config.input)?;
     let (typed, _) = typed_checked(model, config.input)?;
     let decluttered = unwind_to_error("decluttering", || typed.into_decluttered())?;
+    let nnef = framework();
+    let tract = linked_tract(&nnef)?;
     let mut payload = Vec::new();
-    tract_nnef::nnef()
-        .with_onnx()
-        .write_to_tar(&decluttered, &mut payload)
-        .map_err(|e| {
-            Error::ModelInvalid(format!(
-                "tract cannot store this graph as NNEF (int8 QDQ graphs, for one, \
+    nnef.write_to_tar(&decluttered, &mut payload).map_err(|e| {
+        Error::ModelInvalid(format!(
+            "tract cannot store this graph as NNEF (int8 QDQ graphs, for one, \
                  cannot be compiled; load their ONNX): {e:#}"
-            ))
-        })?;
+        ))
+    })?;
     let header = format!(
         "{MAGIC}\n{KEY_FORMAT} {FORMAT_VERSION}\n{KEY_PRODUCER} {PRODUCER}\n\
-         {KEY_HEIGHT} {}\n{KEY_WIDTH} {}\n{KEY_DIGEST} {}\n\n",
+         {KEY_TRACT} {tract}\n{KEY_HEIGHT} {}\n{KEY_WIDTH} {}\n{KEY_DIGEST} {}\n\n",
         config.input.height,
         config.input.width,
         sha256_hex(&payload)
@@ -77,10 +116,18 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
 
 /// The header fields and the payload of a compiled model.
 struct Parts<'b> {
+    tract: String,
     height: usize,
     width: usize,
     digest: String,
     payload: &'b [u8],
+}
+
+fn another_tract(found: &str, linked: &str) -> Error {
+    refused(format!(
+        "written with tract {found}, this build links tract {linked}: \
+         compile it again (`liftfeat compile`)"
+    ))
 }
 
 fn refused(why: impl std::fmt::Display) -> Error {
@@ -120,6 +167,7 @@ fn parts(bytes: &[u8]) -> Result<Parts<'_>> {
             "written by liftfeat {producer}, this is {PRODUCER}: compile it again (`liftfeat compile`)"
         )));
     }
+    let tract = field(KEY_TRACT)?;
     let side = |key: &str, v: String| {
         v.parse::<usize>()
             .map_err(|_| refused(format!("bad {key} `{v}`")))
@@ -128,6 +176,7 @@ fn parts(bytes: &[u8]) -> Result<Parts<'_>> {
     let width = side(KEY_WIDTH, field(KEY_WIDTH)?)?;
     let digest = field(KEY_DIGEST)?;
     Ok(Parts {
+        tract,
         height,
         width,
         digest,
@@ -162,16 +211,25 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
             listed_in: "its header".to_string(),
         });
     }
+    let nnef = framework();
+    let linked = linked_tract(&nnef)?;
+    if parts.tract != linked {
+        return Err(another_tract(&parts.tract, linked));
+    }
     let payload = parts.payload;
     let model: TypedModel = unwind_to_error("reading the compiled graph", || {
-        tract_nnef::nnef()
-            .with_onnx()
-            .model_for_read(&mut Cursor::new(payload))
+        nnef.model_for_read(&mut Cursor::new(payload))
     })
     .map_err(|e| match e {
         Error::ModelInvalid(why) => refused(format!("cannot read its graph: {why}")),
         other => other,
     })?;
+    // The header is outside the digest: the graph's own record decides.
+    match recorded_tract(&model) {
+        Some(v) if v == linked => {}
+        Some(v) => return Err(another_tract(&v, linked)),
+        None => return Err(refused("its graph records no tract version")),
+    }
     let t1 = Instant::now();
     let index = check_outputs(&model, config.input)?;
     let t2 = Instant::now();

@@ -123,15 +123,62 @@ fn changed_payload_fails_its_digest() {
 #[test]
 fn garbage_payload_with_a_matching_digest_is_invalid() {
     let f = Fixture::seeded();
-    let compiled = compiled_seeded(&f);
-    let start = payload_start(&compiled);
-    let mut bytes = compiled[..start].to_vec();
     let garbage = b"not a tar archive at all".repeat(40);
-    bytes.extend_from_slice(&garbage);
-    let bytes = with_header_field(&bytes, "sha256", &sha256_hex(&garbage));
-    let why = invalid_message(&bytes, seeded_config(&f));
+    let why = invalid_message(
+        &with_payload(&compiled_seeded(&f), &garbage),
+        seeded_config(&f),
+    );
     assert!(
         why.contains("compiled model: cannot read its graph"),
+        "{why}"
+    );
+}
+
+/// Bytes of the two zero blocks that end a tar archive.
+const TAR_END_MARKER: usize = 1024;
+
+/// `compiled` with its payload replaced by `payload`, the digest updated.
+fn with_payload(compiled: &[u8], payload: &[u8]) -> Vec<u8> {
+    let mut bytes = compiled[..payload_start(compiled)].to_vec();
+    bytes.extend_from_slice(payload);
+    with_header_field(&bytes, "sha256", &sha256_hex(payload))
+}
+
+#[test]
+fn cut_graph_with_a_matching_digest_is_invalid() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let payload = &compiled[payload_start(&compiled)..];
+    // The last 1024 bytes are the tar's end marker: cuts reach into the entries.
+    let end = payload.len() - TAR_END_MARKER;
+    for cut in [0, 1, 511, 512, 1536, payload.len() / 3, end - 1, end - 1024] {
+        let why = invalid_message(&with_payload(&compiled, &payload[..cut]), seeded_config(&f));
+        assert!(why.starts_with("compiled model"), "cut at {cut}: {why}");
+    }
+}
+
+#[test]
+fn graph_written_by_another_tract_is_refused_even_under_a_matching_header() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let header = std::str::from_utf8(&compiled[..payload_start(&compiled)]).unwrap();
+    let tract = header
+        .lines()
+        .find_map(|l| l.strip_prefix("tract "))
+        .unwrap();
+    // Same length, so the tar entry stays well formed.
+    let other = format!("9{}", &tract[1..]);
+    let record = |v: &str| format!("\"tract_nnef_ser_version\", \"{v}\"");
+    let payload = &compiled[payload_start(&compiled)..];
+    let at = payload
+        .windows(record(tract).len())
+        .position(|w| w == record(tract).as_bytes())
+        .unwrap();
+    let mut edited = payload.to_vec();
+    edited[at..at + record(tract).len()].copy_from_slice(record(&other).as_bytes());
+    let why = invalid_message(&with_payload(&compiled, &edited), seeded_config(&f));
+    assert!(
+        why.contains(&format!("written with tract {other}")) && why.contains("liftfeat compile"),
         "{why}"
     );
 }
@@ -149,15 +196,41 @@ fn another_version_or_format_is_refused_with_the_fix() {
         "{why}"
     );
     let why = invalid_message(
-        &with_header_field(&compiled, "format", "2"),
+        &with_header_field(&compiled, "format", "1"),
         seeded_config(&f),
     );
-    assert!(why.contains("format 2"), "{why}");
+    assert!(why.contains("format 1"), "{why}");
+    let why = invalid_message(
+        &with_header_field(&compiled, "tract", "0.0.1"),
+        seeded_config(&f),
+    );
+    assert!(
+        why.contains("tract 0.0.1") && why.contains("liftfeat compile"),
+        "{why}"
+    );
     let why = invalid_message(
         &with_header_field(&compiled, "height", "x"),
         seeded_config(&f),
     );
     assert!(why.contains("bad height"), "{why}");
+}
+
+#[test]
+fn header_names_the_tract_that_wrote_the_graph() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let header = std::str::from_utf8(&compiled[..payload_start(&compiled)]).unwrap();
+    let tract = header
+        .lines()
+        .find_map(|l| l.strip_prefix("tract "))
+        .unwrap_or_else(|| panic!("no tract line in {header}"));
+    // The version tract itself writes into the NNEF graph it stores.
+    let recorded = format!("\"tract_nnef_ser_version\", \"{tract}\"");
+    let payload = String::from_utf8_lossy(&compiled[payload_start(&compiled)..]);
+    assert!(
+        payload.contains(&recorded),
+        "{tract} not recorded in the graph"
+    );
 }
 
 #[test]
