@@ -60,7 +60,8 @@ def test_guided_refinement_moves_points_onto_the_true_homography():
     # A start estimate off by about a pixel and a half.
     h_est = h_true.copy()
     h_est[0, 2] += 1.5
-    q = patch_refine.refine_guided(a, b, p1, p1, h_est)
+    q, ok = patch_refine.refine_guided(a, b, p1, p1, h_est)
+    assert ok.all()
     truth = patch_refine.apply_h(h_true, p1)
     start_err = np.linalg.norm(patch_refine.apply_h(h_est, p1) - truth, axis=1)
     err = np.linalg.norm(q - truth, axis=1)

@@ -98,13 +98,27 @@ def refine_ncc(img1: np.ndarray, img2: np.ndarray, p1: np.ndarray, p2: np.ndarra
 
 
 def refine_guided(img1: np.ndarray, img2: np.ndarray, p1: np.ndarray, p2: np.ndarray,
-                  h_est: np.ndarray, **kw) -> np.ndarray:
-    """Each p2 re-aligned at H_est p1 in view 1 warped into view 2 by `h_est`."""
+                  h_est: np.ndarray, **kw) -> tuple[np.ndarray, np.ndarray]:
+    """Each p2 re-aligned at H_est p1 in view 1 warped into view 2 by `h_est`.
+
+    Returns the positions and which of them aligned: a point that did not
+    stays at its prediction, which would only vote for `h_est` again.
+    """
     h, w = img2.shape[:2]
     warped = cv2.warpPerspective(img1.astype(np.float32), h_est, (w, h), flags=cv2.INTER_LINEAR)
     pred = apply_h(h_est, p1)
     b = img2.astype(np.float32)
-    return np.array([align(warped, q, b, q, **kw) for q in pred]).reshape(-1, 2)
+    q = np.array([align(warped, c, b, c, **kw) for c in pred]).reshape(-1, 2)
+    return q, ~np.all(q == pred, axis=1)
+
+
+def _guided_homography(img1, img2, p1, p2, h_est, seed: int, **kw):
+    """Refined matches and the homography re-estimated from those that aligned."""
+    q, ok = refine_guided(img1, img2, p1, p2, h_est, **kw)
+    if ok.sum() < MIN_MATCHES:
+        return q, h_est
+    h_new = cv2.findHomography(p1[ok], q[ok], homography_params(RANSAC_PX, seed))[0]
+    return q, h_est if h_new is None else h_new
 
 
 def evaluate(extractor, pairs, seeds: int, radius: int, search: int) -> dict:
@@ -132,14 +146,13 @@ def evaluate(extractor, pairs, seeds: int, radius: int, search: int) -> dict:
                 else:
                     if f == "ncc":
                         q = refine_ncc(a, b, p1, p2, **kw)
-                    elif h_raw is None:
-                        q = p2
-                    else:
-                        q = refine_guided(a, b, p1, p2, h_raw, **kw)
-                    h_f = cv2.findHomography(p1, q, homography_params(RANSAC_PX, s))[0]
-                    if f == "guided2" and h_f is not None:
-                        q = refine_guided(a, b, p1, p2, h_f, **kw)
                         h_f = cv2.findHomography(p1, q, homography_params(RANSAC_PX, s))[0]
+                    elif h_raw is None:
+                        q, h_f = p2, None
+                    else:
+                        q, h_f = _guided_homography(a, b, p1, p2, h_raw, s, **kw)
+                        if f == "guided2":
+                            q, h_f = _guided_homography(a, b, p1, p2, h_f, s, **kw)
                 errs.append(corner_error(h_f, h_gt, a.shape[:2]))
                 if s == 0:
                     dists[f].append(np.linalg.norm(q - truth, axis=1))

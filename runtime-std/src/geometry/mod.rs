@@ -19,6 +19,7 @@
 //! # Ok(()) }
 //! ```
 
+mod align;
 mod config;
 mod essential;
 mod five_point;
@@ -34,6 +35,7 @@ mod pose;
 mod ransac;
 mod refine_homography;
 
+pub use align::{align_points, refine_homography_by_alignment, AlignConfig, MAX_ALIGN_RADIUS};
 pub use config::{RobustConfig, Scoring, ESSENTIAL_THRESHOLD_PX, HOMOGRAPHY_THRESHOLD_PX};
 pub use essential::{estimate_pose, PoseEstimate};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate};

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use liftfeat::eval::{self, HomographyAccuracy, SequenceKind};
-use liftfeat::geometry::{self, RobustConfig};
+use liftfeat::geometry::{self, AlignConfig, RobustConfig};
 use liftfeat::Features;
 use serde::Serialize;
 
@@ -22,6 +22,13 @@ const MHA_CURVE_PX: std::ops::RangeInclusive<u32> = 1..=10;
 pub(super) struct HpatchesArgs {
     /// Folder with `i_*` / `v_*` sequences.
     dir: PathBuf,
+    /// Refine each homography by guided patch alignment
+    /// (`refine_homography_by_alignment`): the matched image-1 points are
+    /// re-found by their image-1 patch under the first estimate, and the
+    /// homography is estimated again from them. Where fewer than 4 align,
+    /// the first estimate stays.
+    #[arg(long)]
+    align: bool,
     #[command(flatten)]
     report: ReportArgs,
     #[command(flatten)]
@@ -60,6 +67,8 @@ struct HpatchesJson {
     dir: PathBuf,
     top_k: usize,
     int8: bool,
+    /// Homographies refined by guided patch alignment (`--align`).
+    align: bool,
     /// Sampler seeds of each homography.
     seeds: u32,
     /// Failed estimates, over all pairs and seeds.
@@ -132,14 +141,29 @@ pub(super) fn run(args: &HpatchesArgs) -> Result<(), CliError> {
         extractors.extract(&img1, &mut f1)?;
         let (w, h) = (img1.width() as f64, img1.height() as f64);
         for pair in &seq.pairs {
-            extractors.extract(&c.open(&pair.image)?, &mut fk)?;
+            let img_k = c.open(&pair.image)?;
+            extractors.extract(&img_k, &mut fk)?;
             let matches = m.match_features(&f1, &fk)?;
             let (p0, p1) = geometry::matched_points(&f1, &fk, &matches);
             let mut first = None;
             let mut seed_corner_errors = Vec::with_capacity(accs.0.len());
             for (seed, acc) in accs.0.iter_mut().enumerate() {
                 let robust = robust.with_seed(seed as u64);
-                let (error, inliers) = match geometry::estimate_homography(&p0, &p1, &robust) {
+                let estimate = geometry::estimate_homography(&p0, &p1, &robust).map(|first| {
+                    if !args.align {
+                        return first;
+                    }
+                    geometry::refine_homography_by_alignment(
+                        &img1.view(),
+                        &img_k.view(),
+                        &p0,
+                        &first.h,
+                        &robust,
+                        &AlignConfig::default(),
+                    )
+                    .unwrap_or(first)
+                });
+                let (error, inliers) = match estimate {
                     Ok(est) => (
                         eval::corner_error(&est.h, &pair.h_gt, w, h),
                         est.inliers.iter().filter(|&&i| i).count(),
@@ -169,12 +193,16 @@ pub(super) fn run(args: &HpatchesArgs) -> Result<(), CliError> {
         .flat_map(|r| &r.seed_corner_errors)
         .filter(|e| e.is_none())
         .count();
+    if args.align {
+        println!("homographies refined by guided patch alignment (--align)");
+    }
     print_table(&args.dir, sequences.len(), failed, &accs);
     if let Some(path) = &args.report.json {
         let report = HpatchesJson {
             dir: args.dir.clone(),
             top_k: c.top_k().unwrap_or(0),
             int8: args.report.int8,
+            align: args.align,
             seeds: args.report.seeds,
             failed,
             illumination: accs.split_json(Some(SequenceKind::Illumination)),
