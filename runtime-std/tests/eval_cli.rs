@@ -187,6 +187,52 @@ fn eval_hpatches_reports_the_mha_over_sampler_seeds() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The worst corner error of the viewpoint pairs over every seed.
+fn worst_viewpoint_error(report: &serde_json::Value) -> f64 {
+    report["pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["kind"] == "viewpoint")
+        .flat_map(|p| p["seed_corner_errors"].as_array().unwrap().clone())
+        .map(|e| e.as_f64().unwrap_or(f64::INFINITY))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn eval_hpatches_align_puts_the_homographies_below_a_pixel() {
+    let dir = scratch("hpatches-align");
+    tiny_hpatches(&dir);
+    let (plain, aligned) = (dir.join("plain.json"), dir.join("aligned.json"));
+    let run = |json: &Path, align: bool| {
+        let mut extra = vec![
+            "--json".as_ref(),
+            json.as_os_str(),
+            "--seeds".as_ref(),
+            "4".as_ref(),
+        ];
+        if align {
+            extra.push("--align".as_ref());
+        }
+        check_ok(&eval_hpatches(&dir, &extra))
+    };
+    assert!(!run(&plain, false).contains("--align"));
+    assert!(run(&aligned, true).contains("guided patch alignment (--align)"));
+    let (plain, aligned) = (read_json(&plain), read_json(&aligned));
+    assert_eq!(
+        (plain["align"].clone(), aligned["align"].clone()),
+        (false.into(), true.into())
+    );
+    let (before, after) = (
+        worst_viewpoint_error(&plain),
+        worst_viewpoint_error(&aligned),
+    );
+    eprintln!("worst viewpoint corner error: {before} px, aligned {after} px");
+    // Measured on x86_64: 4.06 px -> 0.31 px.
+    assert!(after < 1.0 && after < before / 2.0, "{before} -> {after}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `liftfeat eval pairs FILE` followed by `extra`.
 fn eval_pairs(file: &Path, extra: &[&str]) -> std::process::Output {
     let mut args: Vec<&OsStr> = vec!["eval".as_ref(), "pairs".as_ref(), file.as_os_str()];
