@@ -38,6 +38,7 @@ from .pairs import heldout_pairs
 from .estimators import SEEDS, homography_params
 from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, match_precision, pose_errors, seeded_auc,
                    stereo_pairs)
+from .align import guided_homography
 from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 from .teacher import XFeatTeacher
 from . import vo_eval
@@ -103,10 +104,12 @@ def homography_precision(p1: np.ndarray, p2: np.ndarray, h_gt: np.ndarray) -> fl
     return float((np.linalg.norm(mapped - p2, axis=1) <= MATCH_PX).mean())
 
 
-def estimate(extractor, img1, img2, h_gt=None, seeds: int = 1):
+def estimate(extractor, img1, img2, h_gt=None, seeds: int = 1, align: bool = False):
     """Robust homographies img1 -> img2 under estimator seeds 0..seeds-1 (None
     where it fails), the match count and, given the true `h_gt`, the match
-    precision (else NaN)."""
+    precision (else NaN). With `align` each homography is refined by guided
+    patch alignment (`tools.train.align.guided_homography`, the Rust
+    `refine_homography_by_alignment`)."""
     k1, d1 = extractor(img1)
     k2, d2 = extractor(img2)
     pairs = match(d1, d2)
@@ -115,6 +118,8 @@ def estimate(extractor, img1, img2, h_gt=None, seeds: int = 1):
     if len(pairs) < MIN_MATCHES:
         return [None] * seeds, len(pairs), prec
     hs = [cv2.findHomography(p1, p2, homography_params(RANSAC_PX, s))[0] for s in range(seeds)]
+    if align:
+        hs = [h if h is None else guided_homography(img1, img2, p1, p2, h, s, RANSAC_PX)[1] for s, h in enumerate(hs)]
     return hs, len(pairs), prec
 
 
@@ -190,6 +195,9 @@ def main(argv=None) -> None:
     p.add_argument("--parts", type=parse_parts, default=PARTS,
                    help=f"comma-separated parts to run, of {','.join(PARTS)} (default: all)")
     p.add_argument("--vo-dir", type=Path, default=vo_eval.VO_DIR, help="rendered VO sequence")
+    p.add_argument("--align", action="store_true",
+                   help="refine every method's homographies by guided patch alignment "
+                        "(tools.train.patch_refine; the Rust `eval hpatches --align`)")
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -197,7 +205,7 @@ def main(argv=None) -> None:
 
     model = load_checkpoint(args.checkpoint)
     _, held, synth = synthetic_pairs(args.images, args.pairs, args.crop)
-    res = {"checkpoint": str(args.checkpoint), "heldout_mnn_cell_accuracy": {}}
+    res = {"checkpoint": str(args.checkpoint), "align": args.align, "heldout_mnn_cell_accuracy": {}}
     acc = heldout_accuracy(student_fn(model), held)
     res["heldout_mnn_cell_accuracy"] = {"ours_lifted": acc["lifted"], "ours_raw": acc["raw"],
                                         "xfeat_dense": heldout_accuracy(teacher_fn(XFeatTeacher()), held)["raw"]}
@@ -221,7 +229,7 @@ def main(argv=None) -> None:
         for m_name, ext in methods.items():
             errs, nm, prec = [], [], []
             for _, a, b, h in items:
-                h_est, n, q = estimate(ext, a, b, h, args.seeds)
+                h_est, n, q = estimate(ext, a, b, h, args.seeds, args.align)
                 errs.append([corner_error(e, h, a.shape[:2]) for e in h_est])
                 nm.append(n)
                 prec.append(q)

@@ -32,6 +32,7 @@ import torch
 
 from tools.liftfeat.model import load_checkpoint
 
+from .align import RADIUS, SEARCH, guided_homography, refine_ncc
 from .estimators import homography_params
 from .eval import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error, synthetic_pairs
 from .homography import apply_h
@@ -39,86 +40,10 @@ from .images import DEFAULT_IMAGE_DIR
 from .peers import CvExtractor, ForwardCache, OursExtractor, match
 from .train import HELDOUT_CROP
 
-#: Half side of the aligned patch (pixels): an 11 x 11 patch.
-RADIUS = 5
-#: Whole-pixel search range around the start position (pixels).
-SEARCH = 3
-#: Matches whose best correlation is below this keep their position.
-MIN_NCC = 0.6
 #: Distances (pixels) at which the share of matches is reported.
 RADII = (1.0, 2.0, 3.0)
 #: Forms of the refinement, in print order.
 FORMS = ("none", "ncc", "guided", "guided2")
-
-
-def _parabola(lo: float, mid: float, hi: float) -> float:
-    """Offset of the vertex of the parabola through (-1, lo), (0, mid), (1, hi), in [-0.5, 0.5]."""
-    den = lo - 2.0 * mid + hi
-    if den >= 0.0:
-        return 0.0
-    return float(np.clip(0.5 * (lo - hi) / den, -0.5, 0.5))
-
-
-def align(template_img: np.ndarray, centre_t: np.ndarray, search_img: np.ndarray, centre_s: np.ndarray,
-          radius: int = RADIUS, search: int = SEARCH, min_ncc: float = MIN_NCC) -> np.ndarray:
-    """Where the patch of `template_img` around `centre_t` lies in `search_img`, near `centre_s`.
-
-    Returns the sub-pixel position in `search_img`, or `centre_s` unchanged
-    when a window leaves an image, the correlation is flat or below
-    `min_ncc`, or the best offset is at the edge of the search.
-    """
-    xt, yt = np.rint(centre_t).astype(int)
-    xs, ys = np.rint(centre_s).astype(int)
-    h_t, w_t = template_img.shape[:2]
-    h_s, w_s = search_img.shape[:2]
-    reach = radius + search
-    if not (radius <= xt < w_t - radius and radius <= yt < h_t - radius
-            and reach <= xs < w_s - reach and reach <= ys < h_s - reach):
-        return centre_s
-    tpl = template_img[yt - radius:yt + radius + 1, xt - radius:xt + radius + 1]
-    if tpl.std() < 1e-3:
-        return centre_s
-    win = search_img[ys - reach:ys + reach + 1, xs - reach:xs + reach + 1]
-    score = cv2.matchTemplate(win, tpl, cv2.TM_CCOEFF_NORMED)
-    dy, dx = np.unravel_index(int(np.argmax(score)), score.shape)
-    best = score[dy, dx]
-    if best < min_ncc or dy in (0, score.shape[0] - 1) or dx in (0, score.shape[1] - 1):
-        return centre_s
-    sx = _parabola(score[dy, dx - 1], best, score[dy, dx + 1])
-    sy = _parabola(score[dy - 1, dx], best, score[dy + 1, dx])
-    # The template's own sub-pixel offset from its whole-pixel centre carries over.
-    offset = np.asarray(centre_t, np.float64) - np.array([xt, yt], np.float64)
-    return np.array([xs + dx - search + sx, ys + dy - search + sy], np.float64) + offset
-
-
-def refine_ncc(img1: np.ndarray, img2: np.ndarray, p1: np.ndarray, p2: np.ndarray, **kw) -> np.ndarray:
-    """Each p2 moved to where img1's patch around its p1 fits best (translation only)."""
-    a, b = img1.astype(np.float32), img2.astype(np.float32)
-    return np.array([align(a, u, b, v, **kw) for u, v in zip(p1, p2)]).reshape(-1, 2)
-
-
-def refine_guided(img1: np.ndarray, img2: np.ndarray, p1: np.ndarray, p2: np.ndarray,
-                  h_est: np.ndarray, **kw) -> tuple[np.ndarray, np.ndarray]:
-    """Each p2 re-aligned at H_est p1 in view 1 warped into view 2 by `h_est`.
-
-    Returns the positions and which of them aligned: a point that did not
-    stays at its prediction, which would only vote for `h_est` again.
-    """
-    h, w = img2.shape[:2]
-    warped = cv2.warpPerspective(img1.astype(np.float32), h_est, (w, h), flags=cv2.INTER_LINEAR)
-    pred = apply_h(h_est, p1)
-    b = img2.astype(np.float32)
-    q = np.array([align(warped, c, b, c, **kw) for c in pred]).reshape(-1, 2)
-    return q, ~np.all(q == pred, axis=1)
-
-
-def _guided_homography(img1, img2, p1, p2, h_est, seed: int, **kw):
-    """Refined matches and the homography re-estimated from those that aligned."""
-    q, ok = refine_guided(img1, img2, p1, p2, h_est, **kw)
-    if ok.sum() < MIN_MATCHES:
-        return q, h_est
-    h_new = cv2.findHomography(p1[ok], q[ok], homography_params(RANSAC_PX, seed))[0]
-    return q, h_est if h_new is None else h_new
 
 
 def evaluate(extractor, pairs, seeds: int, radius: int, search: int) -> dict:
@@ -150,9 +75,9 @@ def evaluate(extractor, pairs, seeds: int, radius: int, search: int) -> dict:
                     elif h_raw is None:
                         q, h_f = p2, None
                     else:
-                        q, h_f = _guided_homography(a, b, p1, p2, h_raw, s, **kw)
+                        q, h_f = guided_homography(a, b, p1, p2, h_raw, s, RANSAC_PX, **kw)
                         if f == "guided2":
-                            q, h_f = _guided_homography(a, b, p1, p2, h_f, s, **kw)
+                            q, h_f = guided_homography(a, b, p1, p2, h_f, s, RANSAC_PX, **kw)
                 errs.append(corner_error(h_f, h_gt, a.shape[:2]))
                 if s == 0:
                     dists[f].append(np.linalg.norm(q - truth, axis=1))

@@ -1,4 +1,4 @@
-"""Tests of the patch-alignment probe (tools.train.patch_refine)."""
+"""Tests of the guided patch alignment (tools.train.align)."""
 
 import pytest
 
@@ -6,7 +6,7 @@ pytest.importorskip("torch")
 cv2 = pytest.importorskip("cv2")
 np = pytest.importorskip("numpy")
 
-from tools.train import patch_refine  # noqa: E402
+from tools.train import align  # noqa: E402
 
 #: Side of the test images.
 SIDE = 96
@@ -26,11 +26,11 @@ def _shifted(img, dx, dy):
 
 
 def test_parabola_vertex():
-    assert patch_refine._parabola(0.0, 1.0, 0.0) == 0.0
-    assert patch_refine._parabola(0.5, 1.0, 0.9) > 0.0
-    assert patch_refine._parabola(0.9, 1.0, 0.5) < 0.0
+    assert align._parabola(0.0, 1.0, 0.0) == 0.0
+    assert align._parabola(0.5, 1.0, 0.9) > 0.0
+    assert align._parabola(0.9, 1.0, 0.5) < 0.0
     # Not a maximum: no offset.
-    assert patch_refine._parabola(1.0, 0.0, 1.0) == 0.0
+    assert align._parabola(1.0, 0.0, 1.0) == 0.0
 
 
 @pytest.mark.parametrize("dx,dy", [(1.3, -0.6), (-2.4, 2.2), (0.0, 0.0)])
@@ -38,17 +38,17 @@ def test_align_recovers_a_sub_pixel_shift(dx, dy):
     a = _texture()
     b = _shifted(a, dx, dy)
     start = np.array([48.0, 48.0])
-    found = patch_refine.align(a, start, b, start)
+    found = align.align(a, start, b, start)
     assert np.allclose(found, start + [dx, dy], atol=0.25), found
 
 
 def test_align_keeps_the_start_off_the_image_or_on_a_flat_patch():
     a = _texture()
     start = np.array([2.0, 48.0])
-    assert np.array_equal(patch_refine.align(a, start, a, start), start)
+    assert np.array_equal(align.align(a, start, a, start), start)
     flat = np.full((SIDE, SIDE), 128, np.float32)
     mid = np.array([48.0, 48.0])
-    assert np.array_equal(patch_refine.align(flat, mid, flat, mid), mid)
+    assert np.array_equal(align.align(flat, mid, flat, mid), mid)
 
 
 def test_guided_refinement_moves_points_onto_the_true_homography():
@@ -60,9 +60,9 @@ def test_guided_refinement_moves_points_onto_the_true_homography():
     # A start estimate off by about a pixel and a half.
     h_est = h_true.copy()
     h_est[0, 2] += 1.5
-    q, ok = patch_refine.refine_guided(a, b, p1, p1, h_est)
+    q, ok = align.refine_guided(a, b, p1, p1, h_est)
     assert ok.all()
-    truth = patch_refine.apply_h(h_true, p1)
-    start_err = np.linalg.norm(patch_refine.apply_h(h_est, p1) - truth, axis=1)
+    truth = align.apply_h(h_true, p1)
+    start_err = np.linalg.norm(align.apply_h(h_est, p1) - truth, axis=1)
     err = np.linalg.norm(q - truth, axis=1)
     assert np.median(err) < 0.3 < np.median(start_err)
