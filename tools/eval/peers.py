@@ -41,6 +41,7 @@ def settings_text(args) -> str:
             f"essential cv2.findEssentialMat RANSAC on normalised points, {metrics.E_THRESHOLD_PX} px / mean focal, "
             f"prob {metrics.E_CONFIDENCE}, then cv2.recoverPose; failures count as error = inf; "
             f"each estimate with {args.seeds} sampler seeds (mean, min-max over the seeds); "
+            f"{'homographies refined by guided patch alignment; ' if getattr(args, 'align', False) else ''}"
             f"LiftFeat weights {args.checkpoint}, detection threshold "
             f"{'0.1 (reference)' if args.threshold is None else args.threshold}")
 
@@ -65,7 +66,7 @@ def evaluate(args) -> dict:
                        "python": platform.python_version(), "opencv": cv2.__version__}}
     t0 = time.perf_counter()
     if args.hpatches:
-        recs = runner.run_hpatches(store, layouts.read_hpatches(args.hpatches), args.seeds)
+        recs = runner.run_hpatches(store, layouts.read_hpatches(args.hpatches), args.seeds, args.align)
         res["hpatches"] = {"dir": str(args.hpatches), "pairs": recs,
                            "summary": {m: runner.summarise_hpatches(r) for m, r in recs.items()}}
     if args.pairs:
@@ -97,6 +98,9 @@ def main(argv=None) -> int:
     p.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT, help="LiftFeat weights")
     p.add_argument("--threshold", type=float, help="LiftFeat detection threshold (default: reference 0.1)")
     p.add_argument("--threads", type=int, default=1, help="torch / OpenCV threads")
+    p.add_argument("--align", action="store_true",
+                   help="refine every method's homographies by guided patch alignment "
+                        "(tools.train.align; the Rust CLI's `eval hpatches --align`)")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
                    help="estimate each H / pose with sampler seeds 0..N-1 and report the mean and range")
     p.add_argument("--liftfeat-bin", type=Path, help="also run this liftfeat binary's `eval` commands")

@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from tools.train import align as guided
 from tools.train.peers import match
 
 from . import metrics
@@ -77,14 +78,33 @@ class FeatureStore:
         self.cache = {k: v for k, v in self.cache.items() if k[1] != str(path)}
 
 
-def run_hpatches(store: FeatureStore, pairs: list[HPair], seeds: int = 1) -> dict:
+def aligned_homography(store: FeatureStore, pair: HPair, p0: np.ndarray, p1: np.ndarray,
+                       h: np.ndarray | None, seed: int) -> np.ndarray | None:
+    """`h` refined by guided patch alignment (tools.train.align, as the Rust
+    `eval hpatches --align`), re-estimated with the same estimator; `h` where
+    too few points align."""
+    if h is None:
+        return None
+    gray = [cv2.cvtColor(store.image(x), cv2.COLOR_BGR2GRAY) for x in (pair.image1, pair.image_k)]
+    q, ok = guided.refine_guided(gray[0], gray[1], p0, p1, h)
+    if ok.sum() < guided.MIN_POINTS:
+        return h
+    h_new = metrics.estimate_homography(p0[ok], q[ok], seed)
+    return h if h_new is None else h_new
+
+
+def run_hpatches(store: FeatureStore, pairs: list[HPair], seeds: int = 1, align: bool = False) -> dict:
     """{method: [record per pair]} with the corner error under each sampler seed
-    0..seeds-1 (inf = failure), that of seed 0, and the match count."""
+    0..seeds-1 (inf = failure), that of seed 0, and the match count; with
+    `align`, each homography refined by `aligned_homography`."""
     out = {m: [] for m in store.extractors}
     for p in tqdm(pairs, desc="hpatches pairs", unit="pair"):
         for m in store.extractors:
             p0, p1, wh = store.matched(m, p.image1, p.image_k)
-            errs = [metrics.corner_error(metrics.estimate_homography(p0, p1, s), p.h_1k, wh) for s in range(seeds)]
+            hs = [metrics.estimate_homography(p0, p1, s) for s in range(seeds)]
+            if align:
+                hs = [aligned_homography(store, p, p0, p1, h, s) for s, h in enumerate(hs)]
+            errs = [metrics.corner_error(h, p.h_1k, wh) for h in hs]
             out[m].append({"sequence": p.sequence, "kind": p.kind, "index": p.index, "matches": len(p0),
                            "corner_error": errs[0], "corner_errors": errs})
         store.drop(p.image_k)

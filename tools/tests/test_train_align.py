@@ -66,3 +66,23 @@ def test_guided_refinement_moves_points_onto_the_true_homography():
     start_err = np.linalg.norm(align.apply_h(h_est, p1) - truth, axis=1)
     err = np.linalg.norm(q - truth, axis=1)
     assert np.median(err) < 0.3 < np.median(start_err)
+
+
+def test_peers_runner_refines_a_homography_off_by_a_pixel_and_a_half(tmp_path):
+    from tools.eval import layouts, metrics, runner
+
+    a = np.clip(_texture(3), 0, 255).astype(np.uint8)
+    h_true = np.array([[1.01, 0.02, 2.3], [-0.02, 0.99, -1.4], [1e-4, 0.0, 1.0]])
+    b = cv2.warpPerspective(a, h_true, (SIDE, SIDE), flags=cv2.INTER_CUBIC)
+    paths = [tmp_path / "1.png", tmp_path / "2.png"]
+    for p, img in zip(paths, (a, b)):
+        cv2.imwrite(str(p), img)
+    pair = layouts.HPair("v_test", "v", 2, paths[0], paths[1], h_true)
+    store = runner.FeatureStore({})
+    p0 = np.random.default_rng(4).uniform(24, 72, (30, 2))
+    first = h_true.copy()
+    first[0, 2] += 1.5
+    h = runner.aligned_homography(store, pair, p0, align.apply_h(first, p0), first, 0)
+    err = lambda m: metrics.corner_error(m, h_true, (SIDE, SIDE))  # noqa: E731
+    assert err(first) > 1.0 > 0.5 > err(h)
+    assert runner.aligned_homography(store, pair, p0, p0, None, 0) is None
