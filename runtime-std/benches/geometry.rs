@@ -6,8 +6,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use liftfeat::{
-    estimate_fundamental, estimate_homography, estimate_pose, Intrinsics, Mat3, Point2,
-    RobustConfig,
+    align_points, estimate_fundamental, estimate_homography, estimate_pose, AlignConfig, ImageView,
+    Intrinsics, Mat3, Point2, RobustConfig,
 };
 
 const MATCHES: usize = 1000;
@@ -87,6 +87,18 @@ fn two_view_pairs(rng: &mut Rand, k: &Intrinsics) -> (Vec<Point2>, Vec<Point2>) 
     (p0, p1)
 }
 
+/// A smooth gray texture of the benchmark's size (sum of sines).
+fn texture() -> Vec<u8> {
+    let (w, h) = (WIDTH as usize, HEIGHT as usize);
+    (0..w * h)
+        .map(|k| {
+            let (x, y) = ((k % w) as f64, (k / w) as f64);
+            let v = 128.0 + 60.0 * (0.31 * x + 0.17 * y).sin() + 50.0 * (0.23 * y - 0.41 * x).sin();
+            v.clamp(0.0, 255.0) as u8
+        })
+        .collect()
+}
+
 fn bench(c: &mut Criterion) {
     let mut rng = Rand(fastrand::Rng::with_seed(7));
     let k = Intrinsics::new(500.0, 500.0, 320.0, 240.0);
@@ -102,6 +114,14 @@ fn bench(c: &mut Criterion) {
     });
     c.bench_function("fundamental 1000 matches 30% outliers", |b| {
         b.iter(|| estimate_fundamental(&e0, &e1, &h_cfg.with_threshold_px(1.0)).unwrap())
+    });
+    let pixels = texture();
+    let view = ImageView::gray(&pixels, WIDTH as usize, HEIGHT as usize).unwrap();
+    // Off by (1, -1) px: every point inside the margins aligns.
+    let shift = [[1.0, 0.0, 1.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]];
+    let align_cfg = AlignConfig::default();
+    c.bench_function("align 1000 points, 640x480, 11x11 patch, +-3 px", |b| {
+        b.iter(|| align_points(&view, &view, &shift, &h0, &align_cfg).unwrap())
     });
 }
 
