@@ -191,23 +191,29 @@ fn align_one(
         return None;
     }
     let side = (2 * s + 1) as usize;
+    let patch = (2 * r + 1) as usize;
+    let n = tpl.len() as f64;
     let mut scores = vec![f64::NEG_INFINITY; side * side];
-    let mut win = vec![0.0; tpl.len()];
     let (cx, cy) = (cx as i64, cy as i64);
     for oy in -s..=s {
         for ox in -s..=s {
-            let mut k = 0;
-            for dy in -r..=r {
-                for dx in -r..=r {
-                    // In range: |offset| <= r + s <= reach from the checked centre.
-                    win[k] = g1.at((cx + ox + dx) as usize, (cy + oy + dy) as usize);
-                    k += 1;
+            // In range: |offset| <= r + s = reach from the checked centre.
+            let (x0, y0) = ((cx + ox - r) as usize, (cy + oy - r) as usize);
+            let (mut sum, mut sq, mut dot) = (0.0, 0.0, 0.0);
+            for (row, t) in tpl.chunks_exact(patch).enumerate() {
+                let start = (y0 + row) * g1.width + x0;
+                for (&w, &t) in g1.px[start..start + patch].iter().zip(t) {
+                    sum += w;
+                    sq += w * w;
+                    dot += t * w;
                 }
             }
-            let norm = centred(&mut win);
-            if norm > 0.0 {
-                let dot: f64 = tpl.iter().zip(&win).map(|(a, b)| a * b).sum();
-                scores[((oy + s) as usize) * side + (ox + s) as usize] = dot / (tpl_norm * norm);
+            // The template is zero-mean, so its dot with the raw window is
+            // its dot with the centred window.
+            let var = sq - sum * sum / n;
+            if var > 0.0 {
+                scores[((oy + s) as usize) * side + (ox + s) as usize] =
+                    dot / (tpl_norm * var.sqrt());
             }
         }
     }
