@@ -134,6 +134,21 @@ fn garbage_payload_with_a_matching_digest_is_invalid() {
     );
 }
 
+/// The version on the header's `tract` line.
+fn header_tract(compiled: &[u8]) -> String {
+    let header = std::str::from_utf8(&compiled[..payload_start(compiled)]).unwrap();
+    header
+        .lines()
+        .find_map(|l| l.strip_prefix("tract "))
+        .unwrap_or_else(|| panic!("no tract line in {header}"))
+        .to_string()
+}
+
+/// How tract records the version `v` that wrote an NNEF graph.
+fn tract_record(v: &str) -> String {
+    format!("\"tract_nnef_ser_version\", \"{v}\"")
+}
+
 /// Bytes of the two zero blocks that end a tar archive.
 const TAR_END_MARKER: usize = 1024;
 
@@ -161,21 +176,17 @@ fn cut_graph_with_a_matching_digest_is_invalid() {
 fn graph_written_by_another_tract_is_refused_even_under_a_matching_header() {
     let f = Fixture::seeded();
     let compiled = compiled_seeded(&f);
-    let header = std::str::from_utf8(&compiled[..payload_start(&compiled)]).unwrap();
-    let tract = header
-        .lines()
-        .find_map(|l| l.strip_prefix("tract "))
-        .unwrap();
+    let tract = header_tract(&compiled);
     // Same length, so the tar entry stays well formed.
     let other = format!("9{}", &tract[1..]);
-    let record = |v: &str| format!("\"tract_nnef_ser_version\", \"{v}\"");
+    let (ours, theirs) = (tract_record(&tract), tract_record(&other));
     let payload = &compiled[payload_start(&compiled)..];
     let at = payload
-        .windows(record(tract).len())
-        .position(|w| w == record(tract).as_bytes())
+        .windows(ours.len())
+        .position(|w| w == ours.as_bytes())
         .unwrap();
     let mut edited = payload.to_vec();
-    edited[at..at + record(tract).len()].copy_from_slice(record(&other).as_bytes());
+    edited[at..at + ours.len()].copy_from_slice(theirs.as_bytes());
     let why = invalid_message(&with_payload(&compiled, &edited), seeded_config(&f));
     assert!(
         why.contains(&format!("written with tract {other}")) && why.contains("liftfeat compile"),
@@ -219,13 +230,9 @@ fn another_version_or_format_is_refused_with_the_fix() {
 fn header_names_the_tract_that_wrote_the_graph() {
     let f = Fixture::seeded();
     let compiled = compiled_seeded(&f);
-    let header = std::str::from_utf8(&compiled[..payload_start(&compiled)]).unwrap();
-    let tract = header
-        .lines()
-        .find_map(|l| l.strip_prefix("tract "))
-        .unwrap_or_else(|| panic!("no tract line in {header}"));
+    let tract = header_tract(&compiled);
     // The version tract itself writes into the NNEF graph it stores.
-    let recorded = format!("\"tract_nnef_ser_version\", \"{tract}\"");
+    let recorded = tract_record(&tract);
     let payload = String::from_utf8_lossy(&compiled[payload_start(&compiled)..]);
     assert!(
         payload.contains(&recorded),
