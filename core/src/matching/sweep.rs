@@ -13,10 +13,15 @@ use super::tiled::{self, RowWords};
 use super::workspace::Split;
 use crate::DESCRIPTOR_DIM;
 
+// Only the run-time dispatched x86 kernels (avx2_x86, avx_f32_x86) use these two.
 /// Inside an `impl Kernel` block: the score half of [`Kernel`] (element
 /// and score types, `WORST`, `UNIT`, `BLOCK_BYTES`, the word conversions and
 /// the scalar dot products) taken from the kernel `$base`, for a SIMD
 /// variant that differs from it only in packing, tiles and column update.
+#[cfg(all(
+    target_arch = "x86_64",
+    any(not(target_feature = "avx"), not(target_feature = "avx2"))
+))]
 macro_rules! scores_of {
     ($base:ty) => {
         type Elem = <$base as Kernel>::Elem;
@@ -51,10 +56,18 @@ macro_rules! scores_of {
         }
     };
 }
+#[cfg(all(
+    target_arch = "x86_64",
+    any(not(target_feature = "avx"), not(target_feature = "avx2"))
+))]
 pub(super) use scores_of;
 
 /// Inside an `impl Kernel` block: `$base`'s panel packing (`K_PER_WORD`,
 /// `pack`, `pack_row`), for a variant that keeps its word layout.
+#[cfg(all(
+    target_arch = "x86_64",
+    any(not(target_feature = "avx"), not(target_feature = "avx2"))
+))]
 macro_rules! packing_of {
     ($base:ty) => {
         const K_PER_WORD: usize = <$base as Kernel>::K_PER_WORD;
@@ -70,6 +83,10 @@ macro_rules! packing_of {
         }
     };
 }
+#[cfg(all(
+    target_arch = "x86_64",
+    any(not(target_feature = "avx"), not(target_feature = "avx2"))
+))]
 pub(super) use packing_of;
 
 /// Index stored for "no candidate yet".
