@@ -331,6 +331,11 @@ mod tests {
         (a, b)
     }
 
+    /// A gray view of a W x H test image.
+    fn gray(px: &[u8]) -> ImageView<'_> {
+        ImageView::gray(px, W, H).unwrap()
+    }
+
     fn truth() -> Matrix3<f64> {
         Matrix3::new(1.02, 0.03, 2.3, -0.02, 0.99, -1.6, 1e-4, -5e-5, 1.0)
     }
@@ -356,10 +361,7 @@ mod tests {
     #[test]
     fn aligned_points_land_on_the_true_homography() {
         let (a, b) = pair(&truth());
-        let (va, vb) = (
-            ImageView::gray(&a, W, H).unwrap(),
-            ImageView::gray(&b, W, H).unwrap(),
-        );
+        let (va, vb) = (gray(&a), gray(&b));
         let p0 = grid();
         let got = align_points(&va, &vb, &first_estimate(), &p0, &AlignConfig::default()).unwrap();
         let mut errs: Vec<f64> = p0
@@ -382,10 +384,7 @@ mod tests {
     #[test]
     fn refined_homography_beats_the_first_estimate() {
         let (a, b) = pair(&truth());
-        let (va, vb) = (
-            ImageView::gray(&a, W, H).unwrap(),
-            ImageView::gray(&b, W, H).unwrap(),
-        );
+        let (va, vb) = (gray(&a), gray(&b));
         let p0 = grid();
         let robust = RobustConfig::homography();
         let est = refine_homography_by_alignment(
@@ -416,10 +415,7 @@ mod tests {
             ImageView::rgb(&ra, W, H).unwrap(),
             ImageView::rgb(&rb, W, H).unwrap(),
         );
-        let (ga, gb) = (
-            ImageView::gray(&a, W, H).unwrap(),
-            ImageView::gray(&b, W, H).unwrap(),
-        );
+        let (ga, gb) = (gray(&a), gray(&b));
         let cfg = AlignConfig::default();
         let p0 = grid();
         assert_eq!(
@@ -431,10 +427,7 @@ mod tests {
     #[test]
     fn points_off_the_image_non_finite_or_on_flat_patches_do_not_align() {
         let (a, b) = pair(&truth());
-        let (va, vb) = (
-            ImageView::gray(&a, W, H).unwrap(),
-            ImageView::gray(&b, W, H).unwrap(),
-        );
+        let (va, vb) = (gray(&a), gray(&b));
         let cfg = AlignConfig::default();
         let odd = [
             [1.0, 1.0],
@@ -446,7 +439,7 @@ mod tests {
         let got = align_points(&va, &vb, &first_estimate(), &odd, &cfg).unwrap();
         assert!(got.iter().all(Option::is_none), "{got:?}");
         let flat = vec![128u8; W * H];
-        let vf = ImageView::gray(&flat, W, H).unwrap();
+        let vf = gray(&flat);
         let got = align_points(&vf, &vf, &first_estimate(), &grid(), &cfg).unwrap();
         assert!(got.iter().all(Option::is_none));
         let err = refine_homography_by_alignment(
@@ -464,7 +457,7 @@ mod tests {
     #[test]
     fn bad_settings_and_singular_homographies_are_errors() {
         let (a, _) = pair(&truth());
-        let va = ImageView::gray(&a, W, H).unwrap();
+        let va = gray(&a);
         let h = first_estimate();
         for cfg in [
             AlignConfig {
