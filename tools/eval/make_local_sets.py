@@ -103,12 +103,12 @@ def write_synthetic(photos: list[np.ndarray], out: Path, count: int, size: tuple
     return names
 
 
-def write_pairs(eval_dir: Path, out: Path) -> int:
+def write_pairs(eval_dir: Path, out: Path, row_corrected: bool = True) -> int:
     """Copy the stereo images and write the pose-pairs file; returns the pair count."""
     images = out / PAIRS_IMAGES
     lines = ["# local pose pairs (tools/eval/make_local_sets): path0 path1 rot0 rot1 K0 K1 T_0to1",
              "# camera 0 = left, camera 1 = right of a rectified stereo pair: X1 = X0 - baseline * e_x"]
-    for s in stereo_sources(eval_dir):
+    for s in stereo_sources(eval_dir, row_corrected):
         rel = []
         for p in (s.left, s.right):
             dst = images / s.name.split("/")[0] / p.name
@@ -142,6 +142,9 @@ def main(argv=None) -> int:
     p.add_argument("--count", type=int, default=DEFAULT_COUNT, help="synthetic sequences per kind")
     p.add_argument("--size", type=parse_size, default=parse_size(DEFAULT_SIZE), help="synthetic image WxH")
     p.add_argument("--no-fetch", action="store_true", help="use only the files already there")
+    p.add_argument("--nominal-oakd", action="store_true",
+                   help="write the OAK-D right camera as the dataset gives it, without the rig's "
+                        "measured row model (tools.eval.stereo_rows)")
     args = p.parse_args(argv)
     if args.count < 0:
         p.error("--count must be >= 0")
@@ -158,7 +161,7 @@ def main(argv=None) -> int:
             raise FileNotFoundError(f"no evaluation files under {args.eval_dir} (python -m tools.data.fetch --eval)")
         synth = write_synthetic(load_photos(rows, args.photos_dir), hp, args.count, args.size,
                                 args.seed) if args.count else []
-        n_pairs = write_pairs(args.eval_dir, args.out / "pairs")
+        n_pairs = write_pairs(args.eval_dir, args.out / "pairs", not args.nominal_oakd)
     except (fetch.FetchError, layouts.LayoutError, OSError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

@@ -18,6 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from tools.eval.stereo_rows import OAKD_ROW_OFFSET_PX, OAKD_ROW_SCALE, corrected_right_k
 from tools.train.pose import MOTO_BASELINE, MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, OAKD_DATA
 
 #: Folder of the opencv-doc sample data inside the evaluation directory.
@@ -110,8 +111,12 @@ def homography_sources(root: Path) -> list[HomographySource]:
     return out
 
 
-def stereo_sources(root: Path) -> list[StereoSource]:
-    """The OAK-D pairs and motorcycle present under the evaluation directory."""
+def stereo_sources(root: Path, row_corrected: bool = True) -> list[StereoSource]:
+    """The OAK-D pairs and motorcycle present under the evaluation directory.
+
+    With `row_corrected` the OAK-D right camera carries the rig's measured
+    row model (`tools.eval.stereo_rows`); without it, the nominal calibration.
+    """
     out = []
     oak = Path(root) / OAKD_DATA
     calib = oak / "stereodemo_calibration.json"
@@ -119,6 +124,8 @@ def stereo_sources(root: Path) -> list[StereoSource]:
         c = json.loads(calib.read_text())
         k0 = np.array([[c["fx"], 0, c["cx0"]], [0, c["fy"], c["cy"]], [0, 0, 1.0]])
         k1 = np.array([[c["fx"], 0, c["cx1"]], [0, c["fy"], c["cy"]], [0, 0, 1.0]])
+        if row_corrected:
+            k1 = corrected_right_k(k1, OAKD_ROW_OFFSET_PX, OAKD_ROW_SCALE)
         t = stereo_transform(c["baseline_meters"])
         for left in sorted(oak.glob("*_left.png")):
             right = left.with_name(left.name.replace("_left", "_right"))

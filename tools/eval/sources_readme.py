@@ -23,9 +23,11 @@ def write_readme(out: Path, real: list[str], synth: list[str], n_pairs: int, pho
     """Write OUT/README.md describing every sequence and pair and its source."""
     size = f"{args.size[0]}x{args.size[1]}"
     photos = "\n".join(f"  - `{r['name']}`: `{r['path_in_package']}`" for r in photo_rows)
+    oak_k1 = ("right camera as the dataset gives it (--nominal-oakd)" if getattr(args, "nominal_oakd", False)
+              else "right camera with the rig's measured row model, tools.eval.stereo_rows")
     text = f"""# Local evaluation sets (generated, never commit)
 
-Made by `python -m tools.eval.make_local_sets --out {args.out} --seed {args.seed} --count {args.count} --size {size}`
+Made by `python -m tools.eval.make_local_sets --out {args.out} --seed {args.seed} --count {args.count} --size {size}{' --nominal-oakd' if getattr(args, 'nominal_oakd', False) else ''}`
 from files taken out of registry packages (tools/data/eval_files.tsv, tools/eval/synth_photos.tsv).
 Several are GPL-2+ or CC-BY-SA: this folder must stay out of git.
 
@@ -45,7 +47,7 @@ SYNTHETIC ({len(synth)} sequences, seed {args.seed}, {size}): report them apart 
 ## pairs/ (pose pairs, 38 tokens: path0 path1 rot0 rot1 K0 K1 T_0to1)
 
 {n_pairs} pairs: the rectified OAK-D pairs (stereodemo_calibration.json: fx, cx0, cx1, cy,
-baseline 0.075 m) and Middlebury motorcycle at 1/4 (f 994.978, cx 311.193 / +31.086 doffs for the
+baseline 0.075 m; {oak_k1}) and Middlebury motorcycle at 1/4 (f 994.978, cx 311.193 / +31.086 doffs for the
 right camera, cy 254.877, baseline 193.001 mm). Camera 0 = left; T_0to1 = [I | (-b, 0, 0)].
 The images are copies under pairs/images/.
 

@@ -26,11 +26,11 @@ def _shifted(img, dx, dy):
 
 
 def test_parabola_vertex():
-    assert align._parabola(0.0, 1.0, 0.0) == 0.0
-    assert align._parabola(0.5, 1.0, 0.9) > 0.0
-    assert align._parabola(0.9, 1.0, 0.5) < 0.0
+    assert align.parabola_vertex(0.0, 1.0, 0.0) == 0.0
+    assert align.parabola_vertex(0.5, 1.0, 0.9) > 0.0
+    assert align.parabola_vertex(0.9, 1.0, 0.5) < 0.0
     # Not a maximum: no offset.
-    assert align._parabola(1.0, 0.0, 1.0) == 0.0
+    assert align.parabola_vertex(1.0, 0.0, 1.0) == 0.0
 
 
 @pytest.mark.parametrize("dx,dy", [(1.3, -0.6), (-2.4, 2.2), (0.0, 0.0)])

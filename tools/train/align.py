@@ -27,7 +27,7 @@ MIN_NCC = 0.6
 MIN_POINTS = 4
 
 
-def _parabola(lo: float, mid: float, hi: float) -> float:
+def parabola_vertex(lo: float, mid: float, hi: float) -> float:
     """Offset of the vertex of the parabola through (-1, lo), (0, mid), (1, hi), in [-0.5, 0.5]."""
     den = lo - 2.0 * mid + hi
     if den >= 0.0:
@@ -60,8 +60,8 @@ def align(template_img: np.ndarray, centre_t: np.ndarray, search_img: np.ndarray
     best = score[dy, dx]
     if best < min_ncc or dy in (0, score.shape[0] - 1) or dx in (0, score.shape[1] - 1):
         return centre_s
-    sx = _parabola(score[dy, dx - 1], best, score[dy, dx + 1])
-    sy = _parabola(score[dy - 1, dx], best, score[dy + 1, dx])
+    sx = parabola_vertex(score[dy, dx - 1], best, score[dy, dx + 1])
+    sy = parabola_vertex(score[dy - 1, dx], best, score[dy + 1, dx])
     # The template's own sub-pixel offset from its whole-pixel centre carries over.
     offset = np.asarray(centre_t, np.float64) - np.array([xt, yt], np.float64)
     return np.array([xs + dx - search + sx, ys + dy - search + sy], np.float64) + offset

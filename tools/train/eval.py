@@ -198,6 +198,9 @@ def main(argv=None) -> None:
     p.add_argument("--align", action="store_true",
                    help="refine every method's homographies by guided patch alignment "
                         "(tools.train.patch_refine; the Rust `eval hpatches --align`)")
+    p.add_argument("--oakd-calibration", choices=("row-corrected", "nominal"), default="row-corrected",
+                   help="OAK-D right camera: with the rig's measured row model (tools.eval.stereo_rows) "
+                        "or as the dataset gives it")
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -237,7 +240,9 @@ def main(argv=None) -> None:
                                                    "seeds": args.seeds,
                                                    "matches_mean": float(np.mean(nm)),
                                                    "match_precision": float(np.mean(prec)), **accuracy(errs)}
-    stereo = stereo_pairs(args.eval_dir) if "pose" in args.parts else []
+    res["oakd_calibration"] = args.oakd_calibration
+    stereo = (stereo_pairs(args.eval_dir, row_corrected=args.oakd_calibration == "row-corrected")
+              if "pose" in args.parts else [])
     if stereo:
         res["pose"] = {m_name: pose_results(ext, stereo, args.seeds) for m_name, ext in methods.items()}
     sequence = vo_eval.load_sequence(args.vo_dir) if "vo" in args.parts else None

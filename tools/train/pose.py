@@ -18,6 +18,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from tools.eval.stereo_rows import OAKD_ROW_OFFSET_PX, OAKD_ROW_SCALE, corrected_right_k
+
 from .estimators import SEEDS, essential_params
 
 #: Folder of the OAK-D pairs inside the evaluation directory.
@@ -72,11 +74,13 @@ def intrinsics(f, cx, cy) -> np.ndarray:
     return np.array([[f, 0, cx], [0, f, cy], [0, 0, 1.0]])
 
 
-def stereo_pairs(root: Path) -> list[tuple]:
+def stereo_pairs(root: Path, row_corrected: bool = True) -> list[tuple]:
     """(name, left, right, K_left, K_right, truth) of the pairs that are present.
 
     truth is {"disp_range": (min, max)} from the OAK-D depth range, or
-    {"disp_map": H x W} for motorcycle (NaN = unknown).
+    {"disp_map": H x W} for motorcycle (NaN = unknown). With `row_corrected`
+    the OAK-D right camera carries the rig's measured row model
+    (`tools.eval.stereo_rows`); without it, the nominal calibration.
     """
     out = []
     oak = Path(root) / OAKD_DATA
@@ -85,6 +89,8 @@ def stereo_pairs(root: Path) -> list[tuple]:
         c = json.loads(calib.read_text())
         k0 = intrinsics(c["fx"], c["cx0"], c["cy"])
         k1 = intrinsics(c["fx"], c["cx1"], c["cy"])
+        if row_corrected:
+            k1 = corrected_right_k(k1, OAKD_ROW_OFFSET_PX, OAKD_ROW_SCALE)
         z_min, z_max = c["depth_range"]
         fb = c["fx"] * c["baseline_meters"]
         truth = {"disp_range": (fb / z_max, fb / z_min)}
