@@ -311,3 +311,129 @@ fn compiled_model_matches_as_its_onnx_and_refuses_another_size() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Mean distance of the image corners under `h` and under `truth`.
+fn corner_error(h: &serde_json::Value, truth: &common::views::Mat3, w: f64, ht: f64) -> f64 {
+    let at = |m: &dyn Fn(usize, usize) -> f64, x: f64, y: f64| {
+        let v: Vec<f64> = (0..3)
+            .map(|r| m(r, 0) * x + m(r, 1) * y + m(r, 2))
+            .collect();
+        [v[0] / v[2], v[1] / v[2]]
+    };
+    let est = |r: usize, c: usize| h[r][c].as_f64().unwrap();
+    let gt = |r: usize, c: usize| truth[r][c];
+    let corners = [(0.0, 0.0), (w, 0.0), (w, ht), (0.0, ht)];
+    corners
+        .iter()
+        .map(|&(x, y)| {
+            let (a, b) = (at(&est, x, y), at(&gt, x, y));
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+        })
+        .sum::<f64>()
+        / corners.len() as f64
+}
+
+/// `liftfeat match A B --homography --json J` plus `extra`, with the
+/// embedded (trained) model; the JSON.
+fn match_homography(
+    a: &std::path::Path,
+    b: &std::path::Path,
+    json: &std::path::Path,
+    extra: &[&str],
+) -> (String, serde_json::Value) {
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        "match".as_ref(),
+        a.as_os_str(),
+        b.as_os_str(),
+        "--homography".as_ref(),
+        "--json".as_ref(),
+        json.as_os_str(),
+    ];
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    let stdout = common::check_ok(&liftfeat(&args));
+    (
+        stdout,
+        serde_json::from_slice(&std::fs::read(json).unwrap()).unwrap(),
+    )
+}
+
+#[test]
+fn match_homography_align_recovers_a_known_warp_to_a_pixel() {
+    let dir = scratch("match-homography");
+    let truth = [[0.97, -0.04, 6.0], [0.04, 0.97, 1.0], [1e-4, 0.0, 1.0]];
+    let base = common::views::demo("left");
+    let (a, b) = (dir.join("a.png"), dir.join("b.png"));
+    base.save(&a).unwrap();
+    common::views::warp(&base, &truth, 1.0).save(&b).unwrap();
+    let (w, ht) = (f64::from(base.width()), f64::from(base.height()));
+
+    let (plain_out, plain) = match_homography(&a, &b, &dir.join("plain.json"), &[]);
+    let (aligned_out, aligned) = match_homography(&a, &b, &dir.join("aligned.json"), &["--align"]);
+    assert!(plain_out.contains("matches are inliers"), "{plain_out}");
+    assert!(
+        aligned_out.contains("refined by guided patch alignment"),
+        "{aligned_out}"
+    );
+    let (hp, ha) = (&plain["homography"], &aligned["homography"]);
+    assert_eq!(
+        (hp["aligned"].clone(), ha["aligned"].clone()),
+        (false.into(), true.into())
+    );
+    let matches = plain["matches"].as_array().unwrap().len();
+    assert_eq!(hp["inliers"].as_array().unwrap().len(), matches);
+    let (before, after) = (
+        corner_error(&hp["h"], &truth, w, ht),
+        corner_error(&ha["h"], &truth, w, ht),
+    );
+    eprintln!("corner error: {before} px, aligned {after} px");
+    assert!(before < 8.0, "{before}");
+    // Measured on x86_64: 2.46 px -> 0.31 px.
+    assert!(after < 1.0 && after < before / 2.0, "{before} -> {after}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn match_homography_without_matches_is_reported_not_fatal() {
+    let dir = scratch("match-homography-flat");
+    let flat = image::GrayImage::from_pixel(160, 120, image::Luma([128]));
+    let a = dir.join("flat.png");
+    flat.save(&a).unwrap();
+    let json = dir.join("m.json");
+    let (stdout, report) = match_homography(&a, &a, &json, &["--align"]);
+    assert!(stdout.contains("homography: not estimated"), "{stdout}");
+    let h = &report["homography"];
+    assert!(
+        h["h"].is_null() && h["aligned"] == false && h["note"].is_string(),
+        "{h}"
+    );
+    assert_eq!(report["matches"].as_array().unwrap().len(), 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn match_without_homography_writes_no_homography_and_align_needs_it() {
+    let dir = scratch("match-no-homography");
+    let json = dir.join("m.json");
+    let out = liftfeat(&[
+        "match".as_ref(),
+        image("left").as_os_str(),
+        image("right").as_os_str(),
+        "--model".as_ref(),
+        model().as_os_str(),
+        "--json".as_ref(),
+        json.as_os_str(),
+    ]);
+    common::check_ok(&out);
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert!(report.get("homography").is_none(), "{report}");
+    let out = liftfeat(&[
+        "match".as_ref(),
+        image("left").as_os_str(),
+        image("right").as_os_str(),
+        "--align".as_ref(),
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--homography"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

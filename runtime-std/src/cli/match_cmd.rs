@@ -1,5 +1,5 @@
 //! `liftfeat match A B`: features of both images, MNN matches, summary line,
-//! optional picture and JSON.
+//! optional homography, picture and JSON.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -7,7 +7,7 @@ use std::time::Instant;
 use clap::Args;
 use liftfeat::{Features, StageTimings};
 
-use super::{keypoint_count, matcher, ms, output, picture, CliError, CommonArgs};
+use super::{keypoint_count, match_homography, matcher, ms, output, picture, CliError, CommonArgs};
 
 /// Arguments of `liftfeat match`.
 #[derive(Args, Debug)]
@@ -25,6 +25,15 @@ pub struct MatchArgs {
     /// Match int8 descriptors instead of f32.
     #[arg(long)]
     int8: bool,
+    /// Estimate the homography from A to B (LO-RANSAC, MSAC, 3 px): print it
+    /// and its inliers, and write it into the JSON. For planar scenes or
+    /// pure rotations.
+    #[arg(long)]
+    homography: bool,
+    /// Refine that homography by guided patch alignment: each match is
+    /// re-found to sub-pixel in B near where the first estimate puts it.
+    #[arg(long, requires = "homography")]
+    align: bool,
     #[command(flatten)]
     pub(super) common: CommonArgs,
 }
@@ -72,11 +81,24 @@ pub fn run(args: &MatchArgs) -> Result<(), CliError> {
         sum(|t| t.sampling),
         ms(matching),
     );
+    let homography = args.homography.then(|| {
+        let report = match_homography::estimate(
+            &img_a.view(),
+            &img_b.view(),
+            &fa,
+            &fb,
+            &matches,
+            args.align,
+        );
+        println!("{}", report.summary());
+        report
+    });
     if let Some(path) = &args.out {
         picture::matches_png(&img_a.view(), &img_b.view(), &fa, &fb, &matches, path)?;
     }
     if let Some(path) = &args.json {
-        output::write_json(path, &output::MatchReport::new(&fa, &fb, &matches))?;
+        let report = output::MatchReport::new(&fa, &fb, &matches).with_homography(homography);
+        output::write_json(path, &report)?;
     }
     Ok(())
 }

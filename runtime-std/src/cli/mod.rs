@@ -8,6 +8,7 @@ mod extract_cmd;
 mod extractors;
 mod framebuffer;
 mod match_cmd;
+mod match_homography;
 mod npz;
 mod output;
 mod picture;

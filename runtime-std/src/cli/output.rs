@@ -5,6 +5,7 @@ use std::path::Path;
 use liftfeat::{Features, Matches, DESCRIPTOR_DIM, NORMAL_CHANNELS};
 use serde::Serialize;
 
+use super::match_homography::HomographyReport;
 use super::npz::{npy, zip_store};
 use super::CliError;
 
@@ -56,6 +57,9 @@ pub struct MatchReport {
     b: FeaturesJson,
     /// `[i, j, similarity]` per match.
     matches: Vec<(u32, u32, f32)>,
+    /// The homography of `--homography`, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    homography: Option<HomographyReport>,
 }
 
 impl MatchReport {
@@ -69,7 +73,14 @@ impl MatchReport {
                 .iter()
                 .map(|m| (m.i, m.j, m.similarity))
                 .collect(),
+            homography: None,
         }
+    }
+
+    /// The same report with the homography of `--homography`.
+    pub fn with_homography(mut self, homography: Option<HomographyReport>) -> Self {
+        self.homography = homography;
+        self
     }
 }
 
