@@ -56,6 +56,10 @@ fn match_prints_a_summary_and_writes_picture_and_json() {
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(report["matches"].as_array().unwrap().len(), 208);
     assert_eq!(report["a"]["keypoints"].as_array().unwrap().len(), 395);
+    assert!(
+        report.get("homography").is_none(),
+        "not asked for: {report}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -411,21 +415,7 @@ fn match_homography_without_matches_is_reported_not_fatal() {
 }
 
 #[test]
-fn match_without_homography_writes_no_homography_and_align_needs_it() {
-    let dir = scratch("match-no-homography");
-    let json = dir.join("m.json");
-    let out = liftfeat(&[
-        "match".as_ref(),
-        image("left").as_os_str(),
-        image("right").as_os_str(),
-        "--model".as_ref(),
-        model().as_os_str(),
-        "--json".as_ref(),
-        json.as_os_str(),
-    ]);
-    common::check_ok(&out);
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    assert!(report.get("homography").is_none(), "{report}");
+fn match_align_needs_homography() {
     let out = liftfeat(&[
         "match".as_ref(),
         image("left").as_os_str(),
@@ -435,5 +425,4 @@ fn match_without_homography_writes_no_homography_and_align_needs_it() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("--homography"), "{stderr}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
