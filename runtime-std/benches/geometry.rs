@@ -6,8 +6,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use liftfeat::{
-    align_points, estimate_fundamental, estimate_homography, estimate_pose, AlignConfig, ImageView,
-    Intrinsics, Mat3, Point2, RobustConfig,
+    align_matches, align_points, estimate_fundamental, estimate_homography, estimate_pose,
+    AlignConfig, ImageView, Intrinsics, Mat3, Point2, RobustConfig,
 };
 
 const MATCHES: usize = 1000;
@@ -123,6 +123,11 @@ fn bench(c: &mut Criterion) {
     c.bench_function("align 1000 points, 640x480, 11x11 patch, +-3 px", |b| {
         b.iter(|| align_points(&view, &view, &shift, &h0, &align_cfg).unwrap())
     });
+    let shifted: Vec<Point2> = h0.iter().map(|p| [p[0] + 1.0, p[1] - 1.0]).collect();
+    c.bench_function(
+        "align 1000 matches (translation), 640x480, 11x11 patch, +-3 px",
+        |b| b.iter(|| align_matches(&view, &view, &h0, &shifted, &align_cfg).unwrap()),
+    );
 }
 
 criterion_group!(benches, bench);

@@ -86,9 +86,9 @@ pub use error::{Error, Result};
 pub use extract::{ExtractConfig, Extractor, StageTimings, MIN_IMAGE_SIDE};
 pub use features::{EmptyReason, Features};
 pub use geometry::{
-    align_points, estimate_fundamental, estimate_homography, estimate_pose, matched_points,
-    refine_homography_by_alignment, AlignConfig, FundamentalEstimate, HomographyEstimate,
-    Intrinsics, Mat3, Point2, PoseEstimate, RobustConfig,
+    align_matches, align_points, aligned_pairs, estimate_fundamental, estimate_homography,
+    estimate_pose, matched_points, refine_homography_by_alignment, AlignConfig,
+    FundamentalEstimate, HomographyEstimate, Intrinsics, Mat3, Point2, PoseEstimate, RobustConfig,
 };
 pub use image::{Image, DEFAULT_MAX_PIXELS};
 pub use image_view::{ImageView, PixelFormat};

@@ -9,6 +9,12 @@
 //! step's motion is repeated (a constant-velocity guess) and the step is
 //! marked as not estimated.
 //!
+//! With [`FrameToFrame::with_alignment`] each step's matches are aligned to
+//! sub-pixel first ([`geometry::align_matches`]) and only those that align
+//! enter the essential matrix: on the rendered corridor that lowers the
+//! rotation error per step about threefold (GEOMETRY.md). It keeps the
+//! previous frame in gray (8 bytes per pixel).
+//!
 //! ```no_run
 //! use liftfeat::eval::RigidTransform;
 //! use liftfeat::geometry::{Intrinsics, RobustConfig};
@@ -31,13 +37,18 @@ use crate::error::{Error, Result};
 use crate::eval::RigidTransform;
 use crate::extract::Extractor;
 use crate::features::Features;
-use crate::geometry::{self, Intrinsics, RobustConfig};
+use crate::geometry::align::Gray;
+use crate::geometry::align_matches::{align_gray, aligned_pairs};
+use crate::geometry::{self, AlignConfig, Intrinsics, RobustConfig};
 use crate::image_view::ImageView;
 use crate::matcher::{Matcher, Matches};
 use crate::model::Model;
 
 /// Step length used when the caller gives none.
 pub const UNIT_STEP: f64 = 1.0;
+/// Fewest aligned matches used instead of the unaligned ones (the essential
+/// matrix's minimal sample).
+pub const MIN_ALIGNED_MATCHES: usize = 5;
 
 /// What [`FrameToFrame::push`] did with one frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,6 +59,9 @@ pub struct Step {
     pub matches: usize,
     /// Inliers of the essential matrix (0 when not estimated).
     pub inliers: usize,
+    /// Matches that aligned, with alignment on (0 otherwise). Fewer than
+    /// [`MIN_ALIGNED_MATCHES`]: the unaligned matches were used.
+    pub aligned: usize,
     /// Whether the relative pose was estimated (false for the first frame
     /// and for a repeated previous motion).
     pub estimated: bool,
@@ -67,6 +81,9 @@ pub struct FrameToFrame<B = Model> {
     /// The last step as `T_cur_prev` (x_cur = R x_prev + t).
     last_motion: RigidTransform,
     frames: usize,
+    /// Alignment settings, and the previous frame in gray, when alignment is on.
+    align: Option<AlignConfig>,
+    previous_gray: Option<Gray>,
 }
 
 impl<B> FrameToFrame<B>
@@ -92,7 +109,20 @@ where
             pose: RigidTransform::IDENTITY,
             last_motion: RigidTransform::IDENTITY,
             frames: 0,
+            align: None,
+            previous_gray: None,
         }
+    }
+
+    /// The same front end with each step's matches aligned to sub-pixel by
+    /// `cfg` (see the module documentation).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a bad `cfg`.
+    pub fn with_alignment(mut self, cfg: AlignConfig) -> Result<Self> {
+        cfg.validate()?;
+        self.align = Some(cfg);
+        Ok(self)
     }
 
     /// Frames pushed so far.
@@ -125,13 +155,23 @@ where
             pose: RigidTransform::IDENTITY,
             matches: 0,
             inliers: 0,
+            aligned: 0,
             estimated: false,
         };
+        let gray = self.align.map(|_| Gray::new(frame));
         if self.frames > 0 {
             self.matcher
                 .match_into(&self.previous, &self.current, &mut self.matches)?;
             step.matches = self.matches.len();
-            let (p0, p1) = geometry::matched_points(&self.previous, &self.current, &self.matches);
+            let (mut p0, mut p1) =
+                geometry::matched_points(&self.previous, &self.current, &self.matches);
+            if let (Some(cfg), Some(g0), Some(g1)) = (&self.align, &self.previous_gray, &gray) {
+                let (a, q) = aligned_pairs(&p0, &align_gray(g0, g1, &p0, &p1, cfg));
+                step.aligned = a.len();
+                if a.len() >= MIN_ALIGNED_MATCHES {
+                    (p0, p1) = (a, q);
+                }
+            }
             let k = &self.intrinsics;
             let motion = match geometry::estimate_pose(&p0, &p1, k, k, &self.robust) {
                 Ok(est) => {
@@ -146,6 +186,7 @@ where
         }
         step.pose = self.pose;
         std::mem::swap(&mut self.previous, &mut self.current);
+        self.previous_gray = gray;
         self.frames += 1;
         Ok(step)
     }

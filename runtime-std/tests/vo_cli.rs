@@ -65,6 +65,7 @@ fn vo_writes_trajectory_picture_json_and_poses() {
     assert_eq!(report["intrinsics"][0], 120.0);
     assert_eq!(report["epipolar_px"], 1.0);
     assert_eq!(report["scoring"], "msac");
+    assert_eq!(report["align"], false);
     assert_eq!(report["scale_from_gt"], true);
     // Ground-truth step lengths: every estimated step is 0.1 long.
     for pair in frames.windows(2) {
@@ -149,5 +150,37 @@ fn the_epipolar_threshold_reaches_the_estimator() {
         total(&wide) > total(&tight),
         "0.05 px: {tight:?}, 8 px: {wide:?}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn vo_align_aligns_the_matches_and_says_so() {
+    let dir = scratch("align");
+    sequence(&dir, 3);
+    let json = dir.join("t.json");
+    let out = liftfeat(&[
+        "vo".as_ref(),
+        dir.as_os_str(),
+        "--align".as_ref(),
+        "--json".as_ref(),
+        json.as_os_str(),
+    ]);
+    let stdout = check_ok(&out);
+    assert!(
+        stdout.contains("aligned to sub-pixel (--align)"),
+        "{stdout}"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(report["align"], true);
+    let frames = report["frames"].as_array().unwrap();
+    assert_eq!(frames[0]["aligned"], 0);
+    for f in &frames[1..] {
+        let (aligned, matches) = (
+            f["aligned"].as_u64().unwrap(),
+            f["matches"].as_u64().unwrap(),
+        );
+        // A pure 2 px shift: about half align (flat patches do not; measured 42 of 85).
+        assert!(4 * aligned > matches && aligned <= matches, "{f}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use liftfeat::eval::{self, Alignment, RigidTransform};
-use liftfeat::geometry::{Intrinsics, RobustConfig, ESSENTIAL_THRESHOLD_PX};
+use liftfeat::geometry::{AlignConfig, Intrinsics, RobustConfig, ESSENTIAL_THRESHOLD_PX};
 use liftfeat::vo::FrameToFrame;
 use liftfeat::Error;
 use serde::Serialize;
@@ -50,6 +50,10 @@ pub struct VoArgs {
     /// Scoring of the essential matrix's consensus.
     #[arg(long, value_enum, default_value_t)]
     scoring: super::ScoringArg,
+    /// Align each step's matches to sub-pixel (translation-only ZNCC of
+    /// their patches) and estimate the pose from those that align.
+    #[arg(long)]
+    align: bool,
     #[command(flatten)]
     pub(super) common: CommonArgs,
 }
@@ -146,6 +150,8 @@ struct FrameRecord {
     pose: [f64; 12],
     matches: usize,
     inliers: usize,
+    /// Matches that aligned (`--align`; 0 otherwise).
+    aligned: usize,
     estimated: bool,
 }
 
@@ -158,6 +164,8 @@ struct VoJson {
     epipolar_px: f64,
     /// The essential matrix's scoring.
     scoring: super::ScoringArg,
+    /// Matches aligned to sub-pixel before the pose (`--align`).
+    align: bool,
     scale_from_gt: bool,
     estimated_steps: usize,
     metrics: Option<Metrics>,
@@ -196,6 +204,9 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
             .with_threshold_px(args.epipolar_px)
             .with_scoring(args.scoring.into()),
     );
+    if args.align {
+        vo = vo.with_alignment(AlignConfig::default())?;
+    }
     // Poses start at the first true pose, so both trajectories share a world.
     let origin = gt.as_ref().map_or(RigidTransform::IDENTITY, |g| g[0]);
     let mut records = Vec::with_capacity(paths.len());
@@ -223,6 +234,7 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
             pose: pose.to_rows(),
             matches: step.matches,
             inliers: step.inliers,
+            aligned: step.aligned,
             estimated: step.estimated,
         });
         bar.inc(1);
@@ -246,6 +258,12 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
             "1 (no scale)"
         },
     );
+    if args.align {
+        println!(
+            "matches aligned to sub-pixel (--align): mean {:.0} per step",
+            mean(|r| r.aligned)
+        );
+    }
     let metrics = match &gt {
         Some(g) => {
             let ate = eval::absolute_trajectory_error(&estimate, g, Alignment::Rigid)?;
@@ -288,6 +306,7 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
             intrinsics: [k.fx, k.fy, k.cx, k.cy],
             epipolar_px: args.epipolar_px,
             scoring: args.scoring,
+            align: args.align,
             scale_from_gt: gt.is_some(),
             estimated_steps: estimated,
             metrics,

@@ -84,14 +84,16 @@ impl AlignConfig {
 }
 
 /// A gray image as `f64` values on the 0..255 scale.
-struct Gray {
+#[derive(Debug, Clone)]
+pub(crate) struct Gray {
     px: Vec<f64>,
     width: usize,
     height: usize,
 }
 
 impl Gray {
-    fn new(view: &ImageView<'_>) -> Self {
+    /// The gray values of `view` (RGB: the mean of the three channels).
+    pub(crate) fn new(view: &ImageView<'_>) -> Self {
         let (width, height) = (view.width(), view.height());
         let bpp = view.format().bytes_per_pixel();
         let mut px = Vec::with_capacity(width * height);
@@ -158,7 +160,7 @@ fn parabola(lo: f64, mid: f64, hi: f64) -> f64 {
 }
 
 /// Aligns one point: the image-1 position of `p`, or `None`.
-fn align_one(
+pub(super) fn align_one(
     g0: &Gray,
     g1: &Gray,
     h: &Matrix3<f64>,

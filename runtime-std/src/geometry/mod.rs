@@ -19,7 +19,8 @@
 //! # Ok(()) }
 //! ```
 
-mod align;
+pub(crate) mod align;
+pub(crate) mod align_matches;
 mod config;
 mod essential;
 mod five_point;
@@ -36,6 +37,7 @@ mod ransac;
 mod refine_homography;
 
 pub use align::{align_points, refine_homography_by_alignment, AlignConfig, MAX_ALIGN_RADIUS};
+pub use align_matches::{align_matches, aligned_pairs};
 pub use config::{RobustConfig, Scoring, ESSENTIAL_THRESHOLD_PX, HOMOGRAPHY_THRESHOLD_PX};
 pub use essential::{estimate_pose, PoseEstimate};
 pub use fundamental::{estimate_fundamental, FundamentalEstimate};

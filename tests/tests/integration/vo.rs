@@ -1,7 +1,8 @@
 //! Visual odometry on the rendered corridor (`tests/data/vo/rendered`, made
 //! by `tools/render`: 12 frames with exact poses) with the trained default
 //! model: the rotation of every step must be recovered to within a bound
-//! that a pipeline returning no rotation, or a wrong one, cannot meet.
+//! that a pipeline returning no rotation, or a wrong one, cannot meet, and
+//! aligning the matches to sub-pixel must lower that error.
 // Test helpers fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 
@@ -10,8 +11,8 @@ use std::path::{Path, PathBuf};
 use liftfeat::eval::{
     absolute_trajectory_error, read_kitti_poses, relative_pose_error, Alignment, RigidTransform,
 };
-use liftfeat::geometry::{Intrinsics, RobustConfig};
-use liftfeat::vo::FrameToFrame;
+use liftfeat::geometry::{AlignConfig, Intrinsics, RobustConfig};
+use liftfeat::vo::{FrameToFrame, MIN_ALIGNED_MATCHES};
 use liftfeat::{
     ExtractConfig, Extractor, Image, MatchOptions, Matcher, Model, ModelConfig, DEFAULT_MAX_PIXELS,
 };
@@ -35,6 +36,10 @@ const MAX_RPE_TRANSLATION_FRACTION: f64 = 0.35;
 /// Largest accepted ATE (with true step lengths) as a fraction of the path
 /// length (measured: 0.05).
 const MAX_ATE_FRACTION: f64 = 0.1;
+/// With aligned matches the mean rotation error per step must fall below
+/// this fraction of the unaligned one (measured with this test's settings
+/// on x86_64: see GEOMETRY.md, "Aligned matches for pose").
+const MAX_ALIGNED_ROTATION_RATIO: f64 = 0.6;
 
 fn sequence() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("data/vo/rendered")
@@ -63,13 +68,18 @@ fn intrinsics(dir: &Path) -> Intrinsics {
     Intrinsics::new(v[0], v[1], v[2], v[3])
 }
 
-#[test]
-fn frame_to_frame_vo_recovers_the_rendered_motion() {
-    // The VO code is the same on every target; the network's outputs on
-    // aarch64 are covered by the parity tests, which stay on under qemu.
-    if !slow_tests("frame_to_frame_vo_recovers_the_rendered_motion") {
-        return;
-    }
+/// What one run of the front end over the rendered corridor gives.
+struct Run {
+    rpe: liftfeat::eval::Rpe,
+    ate: f64,
+    true_rotation: f64,
+    path: f64,
+    mean_step: f64,
+}
+
+/// Frame-to-frame VO over the rendered corridor, with matches aligned to
+/// sub-pixel when `align` is set.
+fn run_vo(align: bool) -> Run {
     let dir = sequence();
     let paths = frames(&dir);
     let gt = read_kitti_poses(&dir.join("poses.txt")).unwrap();
@@ -88,6 +98,9 @@ fn frame_to_frame_vo_recovers_the_rendered_motion() {
         intrinsics(&dir),
         RobustConfig::essential(),
     );
+    if align {
+        vo = vo.with_alignment(AlignConfig::default()).unwrap();
+    }
     let mut estimate: Vec<RigidTransform> = Vec::new();
     for (i, path) in paths.iter().enumerate() {
         let frame = Image::open(path, DEFAULT_MAX_PIXELS).unwrap();
@@ -96,6 +109,16 @@ fn frame_to_frame_vo_recovers_the_rendered_motion() {
         assert!(
             i == 0 || step.estimated,
             "step {i}: no pose ({} matches)",
+            step.matches
+        );
+        assert!(
+            align || step.aligned == 0,
+            "step {i}: aligned without alignment"
+        );
+        assert!(
+            !align || i == 0 || step.aligned >= MIN_ALIGNED_MATCHES,
+            "step {i}: {} of {} matches aligned",
+            step.aligned,
             step.matches
         );
         estimate.push(step.pose);
@@ -112,21 +135,59 @@ fn frame_to_frame_vo_recovers_the_rendered_motion() {
         .windows(2)
         .map(|w| w[0].inverse().compose(&w[1]).translation_norm())
         .sum();
-    let ate = absolute_trajectory_error(&estimate, &gt, Alignment::None).unwrap();
+    let ate = absolute_trajectory_error(&estimate, &gt, Alignment::None)
+        .unwrap()
+        .rmse;
     println!(
-        "RPE rotation mean {:.3} deg (true mean step {true_rotation:.3} deg), translation mean \
-         {:.4} m, ATE {:.4} m over {path:.2} m",
-        rpe.rotation_mean_deg, rpe.translation_mean, ate.rmse
+        "align {align}: RPE rotation mean {:.3} deg (true mean step {true_rotation:.3} deg), \
+         translation mean {:.4} m, ATE {ate:.4} m over {path:.2} m",
+        rpe.rotation_mean_deg, rpe.translation_mean
     );
+    let mean_step = path / (gt.len() - 1) as f64;
+    Run {
+        rpe,
+        ate,
+        true_rotation,
+        path,
+        mean_step,
+    }
+}
+
+#[test]
+fn frame_to_frame_vo_recovers_the_rendered_motion() {
+    // The VO code is the same on every target; the network's outputs on
+    // aarch64 are covered by the parity tests, which stay on under qemu.
+    if !slow_tests("frame_to_frame_vo_recovers_the_rendered_motion") {
+        return;
+    }
+    let Run {
+        rpe,
+        ate,
+        true_rotation,
+        path,
+        mean_step,
+    } = run_vo(false);
     assert!(rpe.rotation_mean_deg < MAX_RPE_ROTATION_DEG, "{rpe:?}");
     assert!(
         rpe.rotation_mean_deg < MAX_RPE_ROTATION_FRACTION * true_rotation,
         "{rpe:?} vs true {true_rotation}"
     );
-    let mean_step = path / (gt.len() - 1) as f64;
     assert!(
         rpe.translation_mean < MAX_RPE_TRANSLATION_FRACTION * mean_step,
         "{rpe:?} vs step {mean_step}"
     );
-    assert!(ate.rmse < MAX_ATE_FRACTION * path, "{ate:?} over {path}");
+    assert!(ate < MAX_ATE_FRACTION * path, "{ate} over {path}");
+
+    // Matches aligned to sub-pixel before the pose.
+    let aligned = run_vo(true);
+    assert!(
+        aligned.rpe.rotation_mean_deg < MAX_ALIGNED_ROTATION_RATIO * rpe.rotation_mean_deg,
+        "aligned {:?} vs plain {rpe:?}",
+        aligned.rpe
+    );
+    assert!(
+        aligned.ate < ate,
+        "ATE aligned {} vs plain {ate}",
+        aligned.ate
+    );
 }

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use liftfeat::eval;
-use liftfeat::geometry::{self, Intrinsics, RobustConfig, ESSENTIAL_THRESHOLD_PX};
+use liftfeat::geometry::{self, AlignConfig, Intrinsics, RobustConfig, ESSENTIAL_THRESHOLD_PX};
+use liftfeat::vo::MIN_ALIGNED_MATCHES;
 use liftfeat::Features;
 use serde::Serialize;
 
@@ -36,6 +37,10 @@ pub(super) struct PairsArgs {
     /// Scoring of the essential matrix's consensus.
     #[arg(long, value_enum, default_value_t)]
     scoring: crate::cli::ScoringArg,
+    /// Align the matches to sub-pixel (translation-only ZNCC of their
+    /// patches, as `vo --align`) and estimate each pose from those that align.
+    #[arg(long)]
+    align: bool,
     #[command(flatten)]
     report: ReportArgs,
     #[command(flatten)]
@@ -68,6 +73,8 @@ struct PoseRecord {
     image0: PathBuf,
     image1: PathBuf,
     matches: usize,
+    /// Matches that aligned (`--align`; 0 otherwise).
+    aligned: usize,
     inliers: usize,
     /// Degrees, with seed 0; `null` when estimation failed.
     rotation_error: Option<f64>,
@@ -88,6 +95,8 @@ struct PairsJson {
     epipolar_px: f64,
     /// The essential matrix's scoring.
     scoring: crate::cli::ScoringArg,
+    /// Matches aligned to sub-pixel before the pose (`--align`).
+    align: bool,
     /// Sampler seeds of each pose.
     seeds: u32,
     /// Failed estimates, over all pairs and seeds.
@@ -133,10 +142,26 @@ pub(super) fn run(args: &PairsArgs) -> Result<(), CliError> {
     let mut records = Vec::with_capacity(pairs.len());
     let bar = progress(pairs.len(), "pairs");
     for pair in &pairs {
-        extractors.extract(&c.open(&pair.image0)?, &mut f0)?;
-        extractors.extract(&c.open(&pair.image1)?, &mut f1)?;
+        let (img0, img1) = (c.open(&pair.image0)?, c.open(&pair.image1)?);
+        extractors.extract(&img0, &mut f0)?;
+        extractors.extract(&img1, &mut f1)?;
         let matches = m.match_features(&f0, &f1)?;
-        let (p0, p1) = geometry::matched_points(&f0, &f1, &matches);
+        let (mut p0, mut p1) = geometry::matched_points(&f0, &f1, &matches);
+        let mut aligned = 0;
+        if args.align {
+            let found = geometry::align_matches(
+                &img0.view(),
+                &img1.view(),
+                &p0,
+                &p1,
+                &AlignConfig::default(),
+            )?;
+            let (a, q) = geometry::aligned_pairs(&p0, &found);
+            aligned = a.len();
+            if aligned >= MIN_ALIGNED_MATCHES {
+                (p0, p1) = (a, q);
+            }
+        }
         let (k0, k1) = (
             Intrinsics::from_matrix(&pair.k0),
             Intrinsics::from_matrix(&pair.k1),
@@ -156,6 +181,7 @@ pub(super) fn run(args: &PairsArgs) -> Result<(), CliError> {
             image0: pair.image0.clone(),
             image1: pair.image1.clone(),
             matches: matches.len(),
+            aligned,
             inliers,
             rotation_error: finite(r_err),
             translation_error: finite(t_err),
@@ -230,6 +256,7 @@ pub(super) fn run(args: &PairsArgs) -> Result<(), CliError> {
             max_side: args.max_side,
             epipolar_px: args.epipolar_px,
             scoring: args.scoring,
+            align: args.align,
             seeds: args.report.seeds,
             failed,
             auc,
