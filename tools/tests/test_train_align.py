@@ -86,3 +86,28 @@ def test_peers_runner_refines_a_homography_off_by_a_pixel_and_a_half(tmp_path):
     err = lambda m: metrics.corner_error(m, h_true, (SIDE, SIDE))  # noqa: E731
     assert err(first) > 1.0 > 0.5 > err(h)
     assert runner.aligned_homography(store, pair, p0, p0, None, 0) is None
+
+
+def test_aligned_matches_keeps_the_aligned_ones_at_sub_pixel():
+    dx, dy = 1.4, -0.7
+    a = _texture(3)
+    b = _shifted(a, dx, dy)
+    grid = np.array([[x, y] for x in range(24, 73, 8) for y in range(24, 73, 8)], np.float64)
+    # Matches off by whole pixels, as detections are; one far off the image.
+    p2 = np.rint(grid + [dx, dy]) + np.array([[(k % 3) - 1, k % 2] for k in range(len(grid))])
+    p1 = np.vstack([grid, [[2.0, 2.0]]])
+    p2 = np.vstack([p2, [[2.0, 2.0]]])
+    k1, k2 = align.aligned_matches(a, b, p1, p2)
+    assert len(k1) == len(k2) and len(grid) * 3 // 4 <= len(k1) <= len(grid)
+    err = np.linalg.norm(k2 - k1 - [dx, dy], axis=1)
+    assert np.median(err) < 0.2 and err.max() < 0.5, err
+
+
+def test_aligned_matches_falls_back_to_all_when_too_few_align():
+    flat = np.full((SIDE, SIDE), 128, np.uint8)
+    p = np.array([[40.0, 40.0], [50.0, 50.0], [60.0, 45.0]])
+    k1, k2 = align.aligned_matches(flat, flat, p, p + 1)
+    assert np.array_equal(k1, p) and np.array_equal(k2, p + 1)
+    empty = np.zeros((0, 2))
+    k1, k2 = align.aligned_matches(flat, flat, empty, empty)
+    assert k1.shape == (0, 2) and k2.shape == (0, 2)

@@ -38,7 +38,7 @@ from .pairs import heldout_pairs
 from .estimators import SEEDS, homography_params
 from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, match_precision, pose_errors, seeded_auc,
                    stereo_pairs)
-from .align import guided_homography
+from .align import aligned_matches, guided_homography
 from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 from .teacher import XFeatTeacher
 from . import vo_eval
@@ -197,7 +197,9 @@ def main(argv=None) -> None:
     p.add_argument("--vo-dir", type=Path, default=vo_eval.VO_DIR, help="rendered VO sequence")
     p.add_argument("--align", action="store_true",
                    help="refine every method's homographies by guided patch alignment "
-                        "(tools.train.patch_refine; the Rust `eval hpatches --align`)")
+                        "(tools.train.patch_refine; the Rust `eval hpatches --align`), and "
+                        "estimate its poses and VO steps from the matches that align "
+                        "(translation only; the Rust `eval pairs --align`, `vo --align`)")
     p.add_argument("--oakd-calibration", choices=("row-corrected", "nominal"), default="row-corrected",
                    help="OAK-D right camera: with the rig's measured row model (tools.eval.stereo_rows) "
                         "or as the dataset gives it")
@@ -244,10 +246,10 @@ def main(argv=None) -> None:
     stereo = (stereo_pairs(args.eval_dir, row_corrected=args.oakd_calibration == "row-corrected")
               if "pose" in args.parts else [])
     if stereo:
-        res["pose"] = {m_name: pose_results(ext, stereo, args.seeds) for m_name, ext in methods.items()}
+        res["pose"] = {m_name: pose_results(ext, stereo, args.seeds, args.align) for m_name, ext in methods.items()}
     sequence = vo_eval.load_sequence(args.vo_dir) if "vo" in args.parts else None
     if sequence is not None:
-        res["vo"] = {m_name: vo_eval.evaluate(ext, sequence) for m_name, ext in methods.items()}
+        res["vo"] = {m_name: vo_eval.evaluate(ext, sequence, args.align) for m_name, ext in methods.items()}
     normal = motorcycle_normal_error(model, args.eval_dir) if "normal" in args.parts else None
     if normal is not None:
         res["motorcycle_normal_angle_deg"] = normal
@@ -257,16 +259,20 @@ def main(argv=None) -> None:
         args.json.write_text(json.dumps(res, indent=1))
 
 
-def pose_results(ext, stereo: list[tuple], seeds: int) -> dict:
-    """Pose errors and match precision of one method on the stereo pairs."""
+def pose_results(ext, stereo: list[tuple], seeds: int, align: bool = False) -> dict:
+    """Pose errors and match precision of one method on the stereo pairs;
+    with `align` the poses use the matches that align to sub-pixel
+    (`tools.train.align.aligned_matches`, the Rust `eval pairs --align`)."""
     errs, prec = {}, {}
     for name, a, b, k1, k2, truth in stereo:
         ka, da = ext(a)
         kb, db = ext(b)
         pairs = match(da, db)
         p1, p2 = ka[pairs[:, 0]], kb[pairs[:, 1]]
-        errs[name] = pose_errors(p1, p2, k1, k2, seeds)
         prec[name] = match_precision(p1, p2, **truth)
+        if align:
+            p1, p2 = aligned_matches(a, b, p1, p2)
+        errs[name] = pose_errors(p1, p2, k1, k2, seeds)
     oak = {n: e for n, e in errs.items() if n.startswith("oak-d")}
     oak_p = [e for n, e in prec.items() if n.startswith("oak-d")]
     moto = errs.get("motorcycle")

@@ -18,6 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .align import aligned_matches
 from .peers import match
 from .pose import ESSENTIAL_CONF, ESSENTIAL_PX, MIN_MATCHES
 
@@ -68,8 +69,10 @@ def rotation_deg(m: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip((np.trace(m[:3, :3]) - 1.0) / 2.0, -1.0, 1.0))))
 
 
-def evaluate(extractor, sequence) -> dict:
-    """VO metrics of `extractor` (img -> keypoints, descriptors) on a loaded sequence."""
+def evaluate(extractor, sequence, align: bool = False) -> dict:
+    """VO metrics of `extractor` (img -> keypoints, descriptors) on a loaded
+    sequence; with `align` each step uses the matches that align to
+    sub-pixel (`tools.train.align.aligned_matches`, the Rust `vo --align`)."""
     frames, k, gt = sequence
     features = [extractor(f) for f in frames]
     estimate = [gt[0]]
@@ -79,7 +82,10 @@ def evaluate(extractor, sequence) -> dict:
         length = float(np.linalg.norm(truth[:3, 3]))
         (ka, da), (kb, db) = features[i], features[i + 1]
         pairs = match(da, db)
-        rel = step_pose(ka[pairs[:, 0]], kb[pairs[:, 1]], k, length)
+        p1, p2 = ka[pairs[:, 0]], kb[pairs[:, 1]]
+        if align:
+            p1, p2 = aligned_matches(frames[i], frames[i + 1], p1, p2)
+        rel = step_pose(p1, p2, k, length)
         if rel is None:
             failed += 1
             rel = np.eye(4)
