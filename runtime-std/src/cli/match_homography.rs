@@ -5,6 +5,10 @@ use liftfeat::geometry::{self, AlignConfig, Mat3, RobustConfig};
 use liftfeat::{Features, ImageView, Matches};
 use serde::Serialize;
 
+/// Rounds of guided alignment: the second starts from the first's sharper
+/// estimate (MODEL.md, "Session 19": 0.78 -> 0.81 at 3 px on the synthetic pairs).
+const ALIGN_ROUNDS: usize = 2;
+
 /// The homography estimated from a match set, as printed and written to JSON.
 #[derive(Serialize, Debug)]
 pub struct HomographyReport {
@@ -85,27 +89,30 @@ pub fn estimate(
             return report;
         }
     };
-    let best = if align {
-        match geometry::refine_homography_by_alignment(
-            img_a,
-            img_b,
-            &p0,
-            &first.h,
-            &robust,
-            &AlignConfig::default(),
-        ) {
-            Ok(refined) => {
-                report.aligned = true;
-                refined
-            }
-            Err(err) => {
-                report.note = Some(format!("kept the first estimate: {err}"));
-                first
+    let mut best = first;
+    if align {
+        for round in 0..ALIGN_ROUNDS {
+            match geometry::refine_homography_by_alignment(
+                img_a,
+                img_b,
+                &p0,
+                &best.h,
+                &robust,
+                &AlignConfig::default(),
+            ) {
+                Ok(refined) => {
+                    report.aligned = true;
+                    best = refined;
+                }
+                Err(err) => {
+                    if round == 0 {
+                        report.note = Some(format!("kept the first estimate: {err}"));
+                    }
+                    break;
+                }
             }
         }
-    } else {
-        first
-    };
+    }
     report.h = Some(best.h);
     report.inliers = best.inliers;
     report
