@@ -107,6 +107,10 @@ mod tests {
         (a, b)
     }
 
+    fn gray(px: &[u8]) -> ImageView<'_> {
+        ImageView::gray(px, W, H).unwrap()
+    }
+
     fn grid() -> Vec<Point2> {
         (0..5)
             .flat_map(|j| (0..5).map(move |i| [25.0 + 15.0 * i as f64, 22.0 + 13.0 * j as f64]))
@@ -116,10 +120,7 @@ mod tests {
     #[test]
     fn matches_off_by_a_pixel_or_two_align_to_the_true_shift() {
         let (a, b) = shifted_pair();
-        let (va, vb) = (
-            ImageView::gray(&a, W, H).unwrap(),
-            ImageView::gray(&b, W, H).unwrap(),
-        );
+        let (va, vb) = (gray(&a), gray(&b));
         let p0 = grid();
         // Matched points off the truth by whole pixels, as detections are.
         let p1: Vec<Point2> = p0
@@ -161,10 +162,7 @@ mod tests {
     #[test]
     fn unequal_lengths_bad_settings_and_bad_points_are_handled() {
         let (a, b) = shifted_pair();
-        let (va, vb) = (
-            ImageView::gray(&a, W, H).unwrap(),
-            ImageView::gray(&b, W, H).unwrap(),
-        );
+        let (va, vb) = (gray(&a), gray(&b));
         let cfg = AlignConfig::default();
         let p = [[50.0, 50.0]];
         assert!(matches!(
