@@ -92,3 +92,48 @@ def test_real_aliked_follows_an_image_shift():
     # The sparse extractor returns matching keypoint and descriptor counts.
     k, d = AlikedExtractor(top_k=256)((big[:128, :128] * 255).astype(np.uint8))
     assert k.shape[1] == 2 and len(k) == len(d) > 0 and len(k) <= 256
+
+
+def test_shape_targets_follow_the_aliked_map_inside_each_cell():
+    from tools.train.kpt_labels import shape_targets
+    # Peak at pixel (19, 42) = cell (2, 5), offset dy 3, dx 2; a shoulder to its right.
+    hm = torch.full((1, 1, SIDE, SIDE), 0.001)
+    hm[0, 0, 19, 42] = 0.8
+    hm[0, 0, 19, 43] = 0.4
+    t = shape_targets(hm)
+    assert t.shape == (1, NO_KEYPOINT, CELLS, CELLS)
+    assert torch.allclose(t.sum(dim=1), torch.ones(1, CELLS, CELLS))
+    cell = t[0, :, 2, 5]
+    assert int(cell.argmax()) == 3 * CELL + 2
+    assert float(cell[3 * CELL + 3]) > 10 * float(cell[0])  # the shoulder keeps mass
+    assert float(cell[3 * CELL + 2]) > float(cell[3 * CELL + 3])
+    assert torch.allclose(t[0, :, 0, 0], torch.full((NO_KEYPOINT,), 1.0 / NO_KEYPOINT))  # flat cell
+
+
+def test_labeler_keeps_shape_targets_for_aliked_only():
+    ali = KeypointLabeler("aliked", aliked=_FakeAliked([(19, 42)]))
+    labels = ali(_images(), _logits())
+    assert ali.shape.shape == (2, NO_KEYPOINT, CELLS, CELLS)
+    assert torch.equal(ali.shape_labels, labels)
+    xf = KeypointLabeler("xfeat")
+    xf(_images(), _logits())
+    assert xf.shape is None
+
+
+def test_keypoint_shape_loss_is_zero_only_at_the_target_and_ignores_no_keypoint():
+    from tools.train.kpt_labels import shape_targets
+    from tools.train.losses import keypoint_shape
+    hm = torch.rand(1, 1, SIDE, SIDE, generator=torch.Generator().manual_seed(3))
+    t = shape_targets(hm)
+    labels = torch.full((1, CELLS, CELLS), NO_KEYPOINT)
+    labels[0, 1, 1] = 5
+    exact = torch.cat([t.log(), torch.zeros(1, 1, CELLS, CELLS)], dim=1)
+    assert float(keypoint_shape(exact, t, labels)) < 1e-5
+    # The "no keypoint" logit does not change it.
+    shifted = exact.clone()
+    shifted[:, NO_KEYPOINT] += 7.0
+    assert abs(float(keypoint_shape(shifted, t, labels))) < 1e-5
+    assert float(keypoint_shape(torch.zeros_like(exact), t, labels)) > 0.01
+    # No labelled cell: zero, with a gradient path.
+    none = torch.full_like(labels, NO_KEYPOINT)
+    assert float(keypoint_shape(torch.zeros_like(exact, requires_grad=True), t, none)) == 0.0

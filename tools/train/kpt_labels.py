@@ -11,19 +11,38 @@
 
 With `pair_labels`, either heatmap is first averaged over each homography
 pair (tools.train.pair_labels).
+
+`shape_targets` keeps more of ALIKED's map than the hard label: for each
+labelled cell, the distribution of its keypoint over the cell's 64 pixels
+(the `kpt_shape` loss term of tools.train.train).
 """
 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 
 from .pair_labels import adapt_pairs
-from .teacher import NO_KEYPOINT, TEACHER_THRESHOLD, heatmap, heatmap_labels
+from .teacher import CELL, NO_KEYPOINT, TEACHER_THRESHOLD, heatmap, heatmap_labels
 
 #: Label sources accepted by `--kpt-labels`.
 SOURCES = ("xfeat", "aliked", "hybrid")
 #: Default ALIKED score threshold of a label (ALIKED detects at 0.2; 0.05 keeps ~20 % of cells).
 ALIKED_LABEL_THRESHOLD = 0.05
+#: Scale of ALIKED's log-odds in `shape_targets`. At 3 the labelled pixel keeps
+#: about 57 % of its cell's mass (measured on a training batch), the rest on its shoulders.
+SHAPE_GAIN = 3.0
+#: Scores are clamped to [SCORE_EPS, 1 - SCORE_EPS] before the log-odds.
+SCORE_EPS = 1e-4
+
+
+def shape_targets(hm: torch.Tensor, gain: float = SHAPE_GAIN) -> torch.Tensor:
+    """B x 1 x 8h x 8w score map in [0, 1] -> B x 64 x h x w distribution over each cell's pixels.
+
+    Channel dy * 8 + dx, as in the 65-way logits: softmax of `gain` * logit(score).
+    """
+    s = hm.clamp(SCORE_EPS, 1.0 - SCORE_EPS)
+    return F.softmax(gain * F.pixel_unshuffle(torch.log(s) - torch.log1p(-s), CELL), dim=1)
 
 
 class KeypointLabeler:
@@ -39,6 +58,10 @@ class KeypointLabeler:
         self.aliked_threshold = aliked_threshold
         self.pair_labels = pair_labels
         self.aliked = aliked
+        #: `shape_targets` of the last call's ALIKED map and its ALIKED labels
+        #: (None for `xfeat` labels).
+        self.shape = None
+        self.shape_labels = None
         if source != "xfeat" and aliked is None:
             from .aliked import AlikedTeacher
             self.aliked = AlikedTeacher()
@@ -53,7 +76,12 @@ class KeypointLabeler:
         """Labels of `x` (2B x 1 x H x W: views 1 then views 2) given XFeat's logits on it."""
         if self.source == "xfeat":
             return self._labels(heatmap(t_logits), self.threshold, h_1to2, b)
-        ali = self._labels(self.aliked.heatmap(x), self.aliked_threshold, h_1to2, b)
+        hm = self.aliked.heatmap(x)
+        if self.pair_labels and h_1to2 is not None:
+            hm = adapt_pairs(hm, h_1to2, b)
+        self.shape = shape_targets(hm)
+        ali = heatmap_labels(hm, self.aliked_threshold)
+        self.shape_labels = ali
         if self.source == "aliked":
             return ali
         xf = self._labels(heatmap(t_logits), self.threshold, h_1to2, b)

@@ -44,6 +44,21 @@ def keypoint_distillation(student_logits: torch.Tensor, teacher_logits: torch.Te
     return (log_t.exp() * (log_t - log_s)).sum(dim=1).mean()
 
 
+def keypoint_shape(student_logits: torch.Tensor, target: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+    """Mean KL(target || student) of the within-cell pixel distributions, over labelled cells.
+
+    `target` is B x 64 x h x w (kpt_labels.shape_targets); the student's 64
+    pixel logits are renormalised without the "no keypoint" channel, so this
+    term says where in the cell, never whether.
+    """
+    pos = labels != NO_KEYPOINT
+    if not bool(pos.any()):
+        return student_logits.sum() * 0.0
+    log_s = F.log_softmax(student_logits[:, :NO_KEYPOINT], dim=1)
+    kl = (target * (target.clamp_min(torch.finfo(target.dtype).tiny).log() - log_s)).sum(dim=1)
+    return kl[pos].mean()
+
+
 def keypoint_nll(logits: torch.Tensor, labels: torch.Tensor, generator: torch.Generator,
                  neg_ratio: float = NEGATIVES_PER_POSITIVE) -> torch.Tensor:
     """NLL of 65-way cell labels: all positive cells plus a random subset of negatives.

@@ -70,6 +70,8 @@ class LossWeights:
     normal: float = 2.0
     #: The student's keypoint maps across each homography pair (pair_labels.repeatability_loss).
     kpt_repeat: float = 0.0
+    #: Where in each ALIKED-labelled cell (losses.keypoint_shape); needs ALIKED labels.
+    kpt_shape: float = 0.0
 
 
 def parse_weights(text: str) -> LossWeights:
@@ -178,7 +180,8 @@ def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
     b = batch.img1.shape[0]
     x = torch.cat([batch.img1, batch.img2])
     t_desc, t_logits = teacher(x)
-    labels = (labeler or KeypointLabeler())(x, t_logits, batch.h_1to2, b)
+    labeler = labeler or KeypointLabeler()
+    labels = labeler(x, t_logits, batch.h_1to2, b)
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
         out = model.forward_train(x.contiguous(memory_format=torch.channels_last))
     out = TrainOutputs(*(t.float() for t in (out.raw, out.logits, out.normals, out.lifted, out.lifted_cells)))
@@ -189,6 +192,10 @@ def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
     }
     if batch.h_1to2 is not None and w.kpt_repeat != 0.0:
         parts["kpt_repeat"] = repeatability_loss(out.logits, batch.h_1to2, b)
+    if w.kpt_shape != 0.0:
+        if labeler.shape is None:
+            raise ValueError("kpt_shape needs --kpt-labels aliked or hybrid")
+        parts["kpt_shape"] = losses.keypoint_shape(out.logits, labeler.shape, labeler.shape_labels)
     lifted = out.lifted_cells
     parts["desc_lifted"] = losses.pair_descriptor_loss(lifted[:b], lifted[b:], batch.idx1, batch.idx2)
     raw = losses.cells(out.raw)
