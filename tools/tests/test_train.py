@@ -261,6 +261,7 @@ def test_loss_weights_parse_and_reject_unknown_terms():
 
     w = parse_weights("desc_distill=3,kpt_nll=0")
     assert w.desc_distill == 3.0 and w.kpt_nll == 0.0
+    assert w.kpt_shape == 0.0 and parse_weights("kpt_shape=8").kpt_shape == 8.0
     with pytest.raises(argparse.ArgumentTypeError):
         parse_weights("nope=1")
 
