@@ -136,4 +136,5 @@ def test_keypoint_shape_loss_is_zero_only_at_the_target_and_ignores_no_keypoint(
     assert float(keypoint_shape(torch.zeros_like(exact), t, labels)) > 0.01
     # No labelled cell: zero, with a gradient path.
     none = torch.full_like(labels, NO_KEYPOINT)
-    assert float(keypoint_shape(torch.zeros_like(exact, requires_grad=True), t, none)) == 0.0
+    zero = keypoint_shape(torch.zeros_like(exact, requires_grad=True), t, none)
+    assert zero.requires_grad and float(zero.detach()) == 0.0
