@@ -122,6 +122,8 @@ struct Report {
     height: usize,
     iterations: usize,
     threads: usize,
+    /// Whether the network's first stages ran natively (`Model::native_stem`).
+    native_stem: bool,
     keypoints: usize,
     matches: usize,
     load_parse_ms: f64,
@@ -239,6 +241,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let bytes = c.model_bytes()?;
     let mut ex = c.extractor(&bytes, w, h)?;
     let load = ex.backend().load_timings();
+    let native_stem = ex.backend().native_stem();
     let mut m = matcher(args.int8, c.threads())?;
     let (mut fa, mut fb, mut mm) = (Features::new(), Features::new(), Matches::new());
     let mut stages: [Vec<Duration>; 6] = Default::default();
@@ -291,6 +294,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             height: h,
             iterations: args.iters,
             threads: c.threads(),
+            native_stem,
             keypoints: fa.len(),
             matches: mm.len(),
             load_parse_ms: ms(load.parse),

@@ -42,7 +42,9 @@ impl<'a> Extractors<'a> {
             }
             _ => (ModelConfig::for_image(w, h), ResizeMode::Pad),
         };
-        let config = config.with_threads(self.common.threads());
+        let config = self
+            .common
+            .with_stem_choice(config.with_threads(self.common.threads()));
         let found = self
             .cache
             .iter()

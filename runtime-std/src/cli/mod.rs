@@ -82,6 +82,10 @@ pub struct CommonArgs {
     /// Largest accepted image, in pixels.
     #[arg(long, default_value_t = DEFAULT_MAX_PIXELS)]
     max_pixels: usize,
+    /// Leave the network's first two stages to tract instead of liftfeat's
+    /// SIMD kernels (the native stem; same outputs up to rounding).
+    #[arg(long)]
+    no_native_stem: bool,
     /// The board profile in force, set by `apply_board`.
     #[arg(skip)]
     profile: Option<BoardProfile>,
@@ -158,14 +162,20 @@ impl CommonArgs {
     /// padded to multiples of 32, as the reference pads; with `--board`,
     /// scaled down first if larger than the board's input.
     fn input_for(&self, width: usize, height: usize) -> (ModelConfig, ResizeMode) {
-        match &self.profile {
+        let (config, resize) = match &self.profile {
             // The board's threads are tract's default pool (installed).
             Some(p) => p.input_for(width, height),
             None => (
                 ModelConfig::for_image(width, height).with_threads(self.threads()),
                 ResizeMode::Pad,
             ),
-        }
+        };
+        (self.with_stem_choice(config), resize)
+    }
+
+    /// `config` with the `--no-native-stem` choice.
+    fn with_stem_choice(&self, config: ModelConfig) -> ModelConfig {
+        config.with_native_stem(!self.no_native_stem)
     }
 
     /// An extractor for images of `width x height` (see [`Self::input_for`]).

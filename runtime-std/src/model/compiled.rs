@@ -5,15 +5,20 @@
 //!
 //! File layout: the line [`MAGIC`], then `key value` lines (the format
 //! version, the liftfeat and tract versions that wrote it, the input height
-//! and width, and the SHA-256 of the payload), an empty line, and the
-//! payload: tract's NNEF tar of the graph. A file is refused when it was
+//! and width, the byte length of the stem section, and the SHA-256 of the
+//! payload), an empty line, and the payload: the stem section, then tract's
+//! NNEF tar of the graph. When the graph starts with LiftFeat's float stem
+//! and `native_stem` is on, the stem's weights are the stem section
+//! (`stem::to_bytes`) and the graph starts after them: such a file always
+//! runs the native stem, with the plain-Rust kernel on CPUs without a SIMD
+//! one. A file is refused when it was
 //! written by another liftfeat or tract version (tract's NNEF extensions are
 //! not a stable format, and a library user's lockfile may pick another tract
 //! patch release), for another input size, or when its payload does not
 //! match its digest.
 
 use std::io::Cursor;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use tract_nnef::framework::Nnef;
@@ -22,15 +27,17 @@ use tract_onnx::WithOnnx;
 
 use super::integrity::sha256_hex;
 use super::load::{
-    check_outputs, parse_pinned, runnable, shape_err, typed_checked, unwind_to_error, Loaded,
+    check_outputs, cut_stem, parse, pin_input, runnable, shape_err, typed_checked, unwind_to_error,
+    Loaded,
 };
+use super::stem::{self, Stem};
 use super::ModelConfig;
 use crate::error::{Error, Result};
 
 /// First line of every compiled model.
 pub const MAGIC: &str = "liftfeat compiled model";
 /// Version of this layout.
-const FORMAT_VERSION: &str = "2";
+const FORMAT_VERSION: &str = "3";
 /// The liftfeat version that writes and reads compiled models.
 const PRODUCER: &str = env!("CARGO_PKG_VERSION");
 /// Most header bytes read before the empty line.
@@ -41,6 +48,7 @@ const KEY_PRODUCER: &str = "liftfeat";
 const KEY_TRACT: &str = "tract";
 const KEY_HEIGHT: &str = "height";
 const KEY_WIDTH: &str = "width";
+const KEY_STEM: &str = "stem";
 const KEY_DIGEST: &str = "sha256";
 
 /// NNEF graph property in which tract records the version that wrote it.
@@ -90,12 +98,27 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
     if is_compiled(onnx) {
         return Err(refused("this is compiled already; compile its ONNX"));
     }
-    let model = parse_pinned(onnx, config.input)?;
+    let (proto, model) = parse(onnx)?;
+    let model = pin_input(model, config.input)?;
+    let found = match config.native_stem {
+        true => stem::find(&proto, &model),
+        false => None,
+    };
+    let (model, stem_bytes) = match found {
+        Some((weights, outlet)) => {
+            let runs = Stem::new_or_scalar(Arc::new(weights.clone()), config.input, 1);
+            if runs.is_none() {
+                return Err(refused("the native stem cannot run this input size"));
+            }
+            (cut_stem(model, outlet, config)?, stem::to_bytes(&weights))
+        }
+        None => (model, Vec::new()),
+    };
     let (typed, _) = typed_checked(model, config.input)?;
     let decluttered = unwind_to_error("decluttering", || typed.into_decluttered())?;
     let nnef = framework();
     let tract = linked_tract(&nnef)?;
-    let mut payload = Vec::new();
+    let mut payload = stem_bytes.clone();
     nnef.write_to_tar(&decluttered, &mut payload).map_err(|e| {
         Error::ModelInvalid(format!(
             "tract cannot store this graph as NNEF (int8 QDQ graphs, for one, \
@@ -104,9 +127,10 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
     })?;
     let header = format!(
         "{MAGIC}\n{KEY_FORMAT} {FORMAT_VERSION}\n{KEY_PRODUCER} {PRODUCER}\n\
-         {KEY_TRACT} {tract}\n{KEY_HEIGHT} {}\n{KEY_WIDTH} {}\n{KEY_DIGEST} {}\n\n",
+         {KEY_TRACT} {tract}\n{KEY_HEIGHT} {}\n{KEY_WIDTH} {}\n{KEY_STEM} {}\n{KEY_DIGEST} {}\n\n",
         config.input.height,
         config.input.width,
+        stem_bytes.len(),
         sha256_hex(&payload)
     );
     let mut out = header.into_bytes();
@@ -119,6 +143,8 @@ struct Parts<'b> {
     tract: String,
     height: usize,
     width: usize,
+    /// Bytes of the stem section at the start of the payload.
+    stem: usize,
     digest: String,
     payload: &'b [u8],
 }
@@ -174,11 +200,13 @@ fn parts(bytes: &[u8]) -> Result<Parts<'_>> {
     };
     let height = side(KEY_HEIGHT, field(KEY_HEIGHT)?)?;
     let width = side(KEY_WIDTH, field(KEY_WIDTH)?)?;
+    let stem = side(KEY_STEM, field(KEY_STEM)?)?;
     let digest = field(KEY_DIGEST)?;
     Ok(Parts {
         tract,
         height,
         width,
+        stem,
         digest,
         payload: &bytes[end + 2..],
     })
@@ -216,7 +244,20 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     if parts.tract != linked {
         return Err(another_tract(&parts.tract, linked));
     }
-    let payload = parts.payload;
+    if parts.stem > parts.payload.len() {
+        return Err(refused("its stem section is longer than the file"));
+    }
+    let (stem_bytes, payload) = parts.payload.split_at(parts.stem);
+    let stem = match stem_bytes.is_empty() {
+        true => None,
+        false => {
+            let weights = stem::from_bytes(stem_bytes)
+                .ok_or_else(|| refused("its stem section has the wrong length"))?;
+            let native = Stem::new_or_scalar(Arc::new(weights), config.input, config.threads)
+                .ok_or_else(|| refused("the native stem cannot run this input size"))?;
+            Some(native)
+        }
+    };
     let model: TypedModel = unwind_to_error("reading the compiled graph", || {
         nnef.model_for_read(&mut Cursor::new(payload))
     })
@@ -235,5 +276,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let t2 = Instant::now();
     let mut model = model;
     unwind_to_error("optimisation", || model.optimize())?;
-    runnable(model, index, config.threads, [t0, t1, t2])
+    let mut loaded = runnable(model, index, config.threads, [t0, t1, t2])?;
+    loaded.stem = stem;
+    Ok(loaded)
 }

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use liftfeat_core::view::GridSize;
 use liftfeat_core::{CELL, DESCRIPTOR_DIM, KEYPOINT_CHANNELS, NORMAL_CHANNELS};
+use tract_onnx::pb;
 use tract_onnx::prelude::{
     tract_linalg::multithread::Executor, Datum, Framework, InferenceFact, InferenceModel,
     InferenceModelExt, RunOptions, TypedModel, TypedRunnableModel,
@@ -15,6 +16,7 @@ use tract_onnx::tract_hir::internal::DimLike;
 
 use super::outputs::{OutputIndex, OUTPUT_NAMES};
 use super::proto_check;
+use super::stem::{self, Stem};
 use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME};
 use crate::error::{Error, Result};
 
@@ -28,6 +30,8 @@ pub(super) struct Loaded {
     pub plan: Arc<TypedRunnableModel>,
     pub index: OutputIndex,
     pub timings: LoadTimings,
+    /// The native stem, when the plan starts after it.
+    pub stem: Option<Stem>,
 }
 
 fn invalid(e: tract_onnx::prelude::TractError) -> Error {
@@ -47,26 +51,61 @@ pub(super) fn shape_err(
 }
 
 /// Parses, checks and optimises `bytes` for the input size in `config`.
+/// With `config.native_stem`, the graph's first two stages run natively
+/// when they match ([`stem::find`]) and this CPU has a kernel.
 pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let t0 = Instant::now();
-    let model = parse_pinned(bytes, config.input)?;
+    let (proto, model) = parse(bytes)?;
+    let model = pin_input(model, config.input)?;
+    let (model, stem) = match config.native_stem {
+        true => split_stem(&proto, model, config)?,
+        false => (model, None),
+    };
     let t1 = Instant::now();
     let (typed, index) = typed_checked(model, config.input)?;
     let t2 = Instant::now();
     let optimised = unwind_to_error("optimisation", || typed.into_optimized())?;
-    runnable(optimised, index, config.threads, [t0, t1, t2])
+    let mut loaded = runnable(optimised, index, config.threads, [t0, t1, t2])?;
+    loaded.stem = stem;
+    Ok(loaded)
 }
 
-/// Parses ONNX `bytes`, checks the graph's structure and pins its input to
-/// `input`.
-pub(super) fn parse_pinned(bytes: &[u8], input: GridSize) -> Result<InferenceModel> {
+/// The graph without its stem, and the stem, where both can be had;
+/// otherwise the graph unchanged.
+fn split_stem(
+    proto: &pb::ModelProto,
+    model: InferenceModel,
+    config: &ModelConfig,
+) -> Result<(InferenceModel, Option<Stem>)> {
+    let Some((weights, outlet)) = stem::find(proto, &model) else {
+        return Ok((model, None));
+    };
+    match Stem::new(Arc::new(weights), config.input, config.threads) {
+        Some(native) => Ok((cut_stem(model, outlet, config)?, Some(native))),
+        None => Ok((model, None)),
+    }
+}
+
+/// `model` starting at `outlet`, the stem's output.
+pub(super) fn cut_stem(
+    model: InferenceModel,
+    outlet: tract_onnx::prelude::OutletId,
+    config: &ModelConfig,
+) -> Result<InferenceModel> {
+    unwind_to_error("cutting the stem", || {
+        stem::cut(model, outlet, config.input)
+    })
+}
+
+/// The checked protobuf of ONNX `bytes` and tract's graph of it.
+pub(super) fn parse(bytes: &[u8]) -> Result<(pb::ModelProto, InferenceModel)> {
     let onnx = tract_onnx::onnx();
     let proto = onnx
         .proto_model_for_read(&mut Cursor::new(bytes))
         .map_err(invalid)?;
     proto_check::check(&proto)?;
     let model = unwind_to_error("parsing", || onnx.model_for_proto_model(&proto))?;
-    pin_input(model, input)
+    Ok((proto, model))
 }
 
 /// Types a pinned graph and checks its outputs for `input`.
@@ -104,6 +143,7 @@ pub(super) fn runnable(
             typing: t2 - t1,
             optimise: t3 - t2,
         },
+        stem: None,
     })
 }
 
@@ -147,7 +187,7 @@ fn executor(threads: usize) -> Result<Option<Executor>> {
 
 /// Checks the single `image` input (`1 x 1 x ? x ?`, f32 or untyped) and
 /// pins it to `1 x 1 x H x W`.
-fn pin_input(model: InferenceModel, input: GridSize) -> Result<InferenceModel> {
+pub(super) fn pin_input(model: InferenceModel, input: GridSize) -> Result<InferenceModel> {
     let outlets = model.input_outlets().map_err(invalid)?;
     if outlets.len() != 1 {
         return Err(shape_err(

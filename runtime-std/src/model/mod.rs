@@ -13,6 +13,7 @@ pub mod integrity;
 mod load;
 mod outputs;
 mod proto_check;
+mod stem;
 mod vector_state;
 
 use std::path::Path;
@@ -42,8 +43,14 @@ pub const NORMALS_NAME: &str = "normals";
 pub struct ModelConfig {
     /// Network input size in pixels; both sides positive multiples of 32.
     pub input: GridSize,
-    /// Threads for tract's matrix products: 1 = the calling thread only.
+    /// Threads for tract's matrix products and the native stem: 1 = the
+    /// calling thread only.
     pub threads: usize,
+    /// Run the network's first two stages with liftfeat's own SIMD kernels
+    /// where the graph and the CPU allow (default); `false` leaves the
+    /// whole graph to tract, and [`Model::compile`] then keeps the stem in
+    /// the compiled graph. See [`Model::native_stem`].
+    pub native_stem: bool,
 }
 
 impl ModelConfig {
@@ -52,6 +59,7 @@ impl ModelConfig {
         Self {
             input: GridSize::new(height, width),
             threads: 1,
+            native_stem: true,
         }
     }
 
@@ -64,6 +72,12 @@ impl ModelConfig {
     /// Sets the number of threads (0 is treated as 1).
     pub const fn with_threads(mut self, threads: usize) -> Self {
         self.threads = if threads == 0 { 1 } else { threads };
+        self
+    }
+
+    /// Turns the native stem on (the default) or off.
+    pub const fn with_native_stem(mut self, native: bool) -> Self {
+        self.native_stem = native;
         self
     }
 
@@ -120,6 +134,8 @@ pub struct Model {
     index: OutputIndex,
     outputs: OutputStore,
     timings: LoadTimings,
+    /// The native stem and its output buffer, when the plan starts after it.
+    stem: Option<(stem::Stem, Vec<f32>)>,
 }
 
 impl Model {
@@ -163,6 +179,7 @@ impl Model {
             index: loaded.index,
             outputs: OutputStore::default(),
             timings: loaded.timings,
+            stem: loaded.stem.map(with_buffer),
         })
     }
 
@@ -213,12 +230,24 @@ impl Model {
             index: self.index,
             outputs: OutputStore::default(),
             timings: LoadTimings::default(),
+            stem: self.stem.as_ref().map(|(s, _)| with_buffer(s.fork())),
         })
     }
 
     /// The configuration the model was prepared with.
     pub fn config(&self) -> ModelConfig {
         self.config
+    }
+
+    /// Whether the network's input normalisation and first two stages run
+    /// natively (liftfeat's kernels) and tract runs the rest. For ONNX
+    /// graphs that start with LiftFeat's float stem (not the int8 graphs),
+    /// on x86-64 with AVX2 + FMA or AVX-512F and on aarch64, unless
+    /// [`ModelConfig::native_stem`] is off. A model compiled with the stem
+    /// ([`Model::compile`]) always runs it, in plain Rust where the CPU has
+    /// no SIMD kernel.
+    pub fn native_stem(&self) -> bool {
+        self.stem.is_some()
     }
 
     /// How long loading this model took (zero for a [`Model::fork`]).
@@ -237,7 +266,13 @@ impl Model {
             });
         }
         let inference = |e: tract_onnx::prelude::TractError| Error::Inference(format!("{e:#}"));
-        let tensor = Tensor::from_shape(&[1, 1, height, width], image).map_err(inference)?;
+        let tensor = match &mut self.stem {
+            Some((stem, out)) => {
+                stem.run(image, out);
+                Tensor::from_shape(&stem.output_shape(), out).map_err(inference)?
+            }
+            None => Tensor::from_shape(&[1, 1, height, width], image).map_err(inference)?,
+        };
         let inputs: TVec<TValue> = std::iter::once(tensor.into_tvalue()).collect();
         let outputs = self.state.run(inputs).map_err(inference);
         vector_state::clear_upper_halves();
@@ -245,6 +280,12 @@ impl Model {
         self.outputs.store(outputs, &self.index)?;
         Ok(())
     }
+}
+
+/// A stem with its output buffer.
+fn with_buffer(stem: stem::Stem) -> (stem::Stem, Vec<f32>) {
+    let len = stem.output_shape().iter().product();
+    (stem, vec![0.0; len])
 }
 
 impl Backend for Model {

@@ -63,12 +63,17 @@ fn invalid_message(bytes: &[u8], config: ModelConfig) -> String {
     }
 }
 
-#[test]
-fn compiled_model_gives_the_onnx_outputs_exactly() {
+/// The compiled model and its ONNX, with the native stem or tract alone,
+/// give bit-identical outputs.
+fn same_outputs_as_the_onnx(native: bool) {
     let f = Fixture::seeded();
-    let compiled = compiled_seeded(&f);
-    let mut from_onnx = Model::from_path(f.model_path(), seeded_config(&f)).unwrap();
-    let mut from_compiled = Model::from_bytes(&compiled, seeded_config(&f)).unwrap();
+    let config = seeded_config(&f).with_native_stem(native);
+    let onnx = std::fs::read(f.model_path()).unwrap();
+    let compiled = Model::compile(&onnx, config).unwrap();
+    let mut from_onnx = Model::from_path(f.model_path(), config).unwrap();
+    let mut from_compiled = Model::from_bytes(&compiled, config).unwrap();
+    assert_eq!(from_compiled.native_stem(), native);
+    assert_eq!(from_onnx.native_stem(), from_compiled.native_stem());
     for side in ["left", "right"] {
         let input = f.f32(&format!("{side}/input")).data;
         let a = outputs(&mut from_onnx, &input);
@@ -77,6 +82,34 @@ fn compiled_model_gives_the_onnx_outputs_exactly() {
         let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
         assert_eq!(differing, 0, "{side}: {differing} values differ");
     }
+}
+
+#[test]
+fn compiled_model_gives_the_onnx_outputs_exactly() {
+    same_outputs_as_the_onnx(true);
+}
+
+#[test]
+fn compiled_model_without_the_native_stem_gives_the_onnx_outputs_exactly() {
+    same_outputs_as_the_onnx(false);
+}
+
+#[test]
+fn stem_section_of_the_wrong_length_is_refused() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let stem = stem_len(&compiled);
+    assert!(stem > 0, "the seeded model compiles with its stem");
+    let why = invalid_message(
+        &with_header_field(&compiled, "stem", &(stem - 4).to_string()),
+        seeded_config(&f),
+    );
+    assert!(why.contains("stem section has the wrong length"), "{why}");
+    let why = invalid_message(
+        &with_header_field(&compiled, "stem", &usize::MAX.to_string()),
+        seeded_config(&f),
+    );
+    assert!(why.contains("longer than the file"), "{why}");
 }
 
 #[test]
@@ -120,14 +153,26 @@ fn changed_payload_fails_its_digest() {
     assert!(matches!(err, Error::ModelChecksum { .. }), "{err}");
 }
 
+/// The byte length of the stem section, from the header.
+fn stem_len(compiled: &[u8]) -> usize {
+    let header = std::str::from_utf8(&compiled[..payload_start(compiled)]).unwrap();
+    header
+        .lines()
+        .find_map(|l| l.strip_prefix("stem "))
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
 #[test]
 fn garbage_payload_with_a_matching_digest_is_invalid() {
     let f = Fixture::seeded();
-    let garbage = b"not a tar archive at all".repeat(40);
-    let why = invalid_message(
-        &with_payload(&compiled_seeded(&f), &garbage),
-        seeded_config(&f),
-    );
+    let compiled = compiled_seeded(&f);
+    let start = payload_start(&compiled);
+    // The stem section stays; the graph after it is garbage.
+    let mut payload = compiled[start..start + stem_len(&compiled)].to_vec();
+    payload.extend(b"not a tar archive at all".repeat(40));
+    let why = invalid_message(&with_payload(&compiled, &payload), seeded_config(&f));
     assert!(
         why.contains("compiled model: cannot read its graph"),
         "{why}"

@@ -167,14 +167,35 @@ fn top_k_on_pytorch_tensors(f: &Fixture) {
     }
 }
 
-/// Loads the fixture's model at its padded size.
-fn fixture_model(f: &Fixture) -> Model {
+/// Loads the fixture's model at its padded size, with the native stem or
+/// with tract alone.
+fn fixture_model(f: &Fixture, native: bool) -> Model {
     let p = f.manifest.padded_size;
-    Model::from_path(f.model_path(), ModelConfig::new(p.height, p.width)).unwrap()
+    let config = ModelConfig::new(p.height, p.width).with_native_stem(native);
+    let model = Model::from_path(f.model_path(), config).unwrap();
+    assert_eq!(model.native_stem(), native && native_stem_here());
+    model
+}
+
+/// Whether this CPU has a native stem kernel (`Model::native_stem`).
+fn native_stem_here() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+        || std::arch::is_x86_feature_detected!("avx512f");
+    #[cfg(not(target_arch = "x86_64"))]
+    return cfg!(target_arch = "aarch64");
 }
 
 fn tract_pipeline_from_the_pngs(f: &Fixture) {
-    let mut ex = Extractor::new(fixture_model(f), parity_config(f)).unwrap();
+    for native in [true, false] {
+        eprintln!("(3) native stem: {native}");
+        pipeline_from_the_pngs(f, native);
+    }
+}
+
+fn pipeline_from_the_pngs(f: &Fixture, native: bool) {
+    let mut ex = Extractor::new(fixture_model(f, native), parity_config(f)).unwrap();
     let mut feats = Vec::new();
     for side in SIDES {
         let out = ex.extract(&image(f, side)).unwrap();
@@ -200,7 +221,14 @@ fn tract_pipeline_from_the_pngs(f: &Fixture) {
 }
 
 fn tract_outputs_close_to_pytorch(f: &Fixture) {
-    let mut model = fixture_model(f);
+    for native in [true, false] {
+        eprintln!("(2) native stem: {native}");
+        outputs_close_to_pytorch(f, native);
+    }
+}
+
+fn outputs_close_to_pytorch(f: &Fixture, native: bool) {
+    let mut model = fixture_model(f, native);
     for side in SIDES {
         let out = model.infer(&f.f32(&format!("{side}/input")).data).unwrap();
         let Logits::F32(logits) = out.logits else {

@@ -1,0 +1,156 @@
+//! Channel-planar feature maps with an optional zero border, and the packed
+//! 3x3 weights the stem kernels read.
+#![allow(unsafe_code)]
+
+/// Channels of every stem layer after the first (MODEL.md §2, stages 1-2).
+pub(crate) const CHANNELS: usize = 24;
+/// Output channels a kernel tile computes at once.
+pub(crate) const BLOCK: usize = 6;
+/// Packed weights per tap and block: [`BLOCK`] values padded to two
+/// 4-lane vectors, so NEON loads them whole.
+pub(crate) const BLOCK_STRIDE: usize = 8;
+/// Taps of a 3x3 kernel.
+pub(crate) const TAPS: usize = 9;
+/// Rows of the convolution output that one kernel tile covers.
+pub(crate) const PAIR: usize = 2;
+/// Width of the zero border around a padded map (the 3x3 kernels' reach).
+pub(crate) const BORDER: usize = 1;
+/// Row lengths of padded maps are rounded up to this many floats.
+const ROW_ALIGN: usize = 16;
+
+/// Where element `(c, y, x)` of a `channels x height x width` map lives in
+/// its buffer: `origin + c * plane + y * stride + x`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Layout {
+    /// Channels.
+    pub channels: usize,
+    /// Rows of the map (border excluded).
+    pub height: usize,
+    /// Columns of the map (border excluded).
+    pub width: usize,
+    /// Floats from one row to the next.
+    pub stride: usize,
+    /// Floats from one channel to the next.
+    pub plane: usize,
+    /// Index of element `(0, 0, 0)`.
+    pub origin: usize,
+}
+
+impl Layout {
+    /// A map with a [`BORDER`]-wide zero border all round, as a 3x3
+    /// convolution with padding 1 reads it.
+    pub fn padded(channels: usize, height: usize, width: usize) -> Self {
+        let stride = (width + 2 * BORDER).next_multiple_of(ROW_ALIGN);
+        Self {
+            channels,
+            height,
+            width,
+            stride,
+            plane: stride * (height + 2 * BORDER),
+            origin: BORDER * stride + BORDER,
+        }
+    }
+
+    /// A dense `channels x height x width` map (the layout of a tensor).
+    pub fn dense(channels: usize, height: usize, width: usize) -> Self {
+        Self {
+            channels,
+            height,
+            width,
+            stride: width,
+            plane: width * height,
+            origin: 0,
+        }
+    }
+
+    /// Floats the buffer needs.
+    pub fn len(&self) -> usize {
+        self.channels * self.plane
+    }
+
+    /// Index of element `(c, y, x)`; `y` and `x` may reach into the border.
+    #[inline]
+    pub fn index(&self, c: usize, y: isize, x: isize) -> usize {
+        let offset = y * self.stride as isize + x;
+        (self.origin + c * self.plane).wrapping_add_signed(offset)
+    }
+}
+
+/// The weights and biases of one 3x3 convolution (stride 1, padding 1),
+/// packed by blocks of [`BLOCK`] output channels as
+/// `[block][input channel][tap][BLOCK_STRIDE]`.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct PackedConv {
+    /// Input channels.
+    pub inputs: usize,
+    /// Output channels (a multiple of [`BLOCK`]).
+    pub outputs: usize,
+    /// Packed weights.
+    pub weights: Vec<f32>,
+    /// One bias per output channel.
+    pub bias: Vec<f32>,
+}
+
+impl PackedConv {
+    /// Packs ONNX-ordered weights (`outputs x inputs x 3 x 3`). `None` when
+    /// the lengths disagree or `outputs` is not a multiple of [`BLOCK`].
+    pub fn new(inputs: usize, outputs: usize, weights: &[f32], bias: &[f32]) -> Option<Self> {
+        if !outputs.is_multiple_of(BLOCK)
+            || weights.len() != outputs * inputs * TAPS
+            || bias.len() != outputs
+        {
+            return None;
+        }
+        let blocks = outputs / BLOCK;
+        let mut packed = vec![0.0; blocks * inputs * TAPS * BLOCK_STRIDE];
+        for (o, kernel) in weights.chunks_exact(inputs * TAPS).enumerate() {
+            let (block, lane) = (o / BLOCK, o % BLOCK);
+            for (k, &w) in kernel.iter().enumerate() {
+                packed[(block * inputs * TAPS + k) * BLOCK_STRIDE + lane] = w;
+            }
+        }
+        Some(Self {
+            inputs,
+            outputs,
+            weights: packed,
+            bias: bias.to_vec(),
+        })
+    }
+
+    /// The packed weights of output block `block`.
+    #[inline]
+    pub fn block(&self, block: usize) -> &[f32] {
+        let len = self.inputs * TAPS * BLOCK_STRIDE;
+        &self.weights[block * len..(block + 1) * len]
+    }
+
+    /// Weight of output `o`, input `i`, tap `(ky, kx)`.
+    #[inline]
+    pub fn weight(&self, o: usize, i: usize, ky: usize, kx: usize) -> f32 {
+        let k = i * TAPS + ky * 3 + kx;
+        self.block(o / BLOCK)[k * BLOCK_STRIDE + o % BLOCK]
+    }
+}
+
+/// One convolution layer over raw buffers: what every kernel call of the
+/// layer shares.
+#[derive(Clone, Copy)]
+pub(crate) struct Pass<'a> {
+    /// Input map, laid out as `sl`, with its zero border.
+    pub src: *const f32,
+    /// Layout of `src`.
+    pub sl: &'a Layout,
+    /// The convolution.
+    pub conv: &'a PackedConv,
+    /// Output map, laid out as `dl`.
+    pub dst: *mut f32,
+    /// Layout of `dst`.
+    pub dl: &'a Layout,
+    /// Max-pool 2x2 after the ReLU.
+    pub pool: bool,
+}
+
+// SAFETY: the threads of one layer read `src` and write disjoint rows of
+// `dst` (`Stem::run_layer`); the buffers outlive the scoped threads.
+unsafe impl Send for Pass<'_> {}
+unsafe impl Sync for Pass<'_> {}

@@ -1,0 +1,171 @@
+//! AVX-512 and AVX2 tiles of the stem convolution. A tile is two output
+//! rows by [`super::layout::BLOCK`] channels by one or two vectors of
+//! columns, held in registers over every input channel and tap; the ReLU,
+//! and the 2x2 max pool where asked, are applied before the store.
+#![allow(unsafe_code)]
+
+use std::arch::x86_64::*;
+use std::ops::Range;
+
+use super::layout::{Pass, BLOCK, BLOCK_STRIDE, PAIR, TAPS};
+
+/// f32 lanes of a 512-bit vector.
+const L512: usize = 16;
+/// f32 lanes of a 256-bit vector.
+const L256: usize = 8;
+
+/// AVX-512 form of [`super::scalar::conv`].
+///
+/// # Safety
+/// The CPU supports AVX-512F; `job.src` holds `job.sl` with its zero
+/// border and `job.dst` holds `job.dl`; the input width is a multiple of
+/// 16; no other thread writes the rows of `job.dst` that `pairs` covers.
+#[target_feature(enable = "avx512f")]
+pub(super) unsafe fn conv_avx512(job: &Pass<'_>, pairs: Range<usize>) {
+    let wide = 2 * L512;
+    for pair in pairs {
+        for block in 0..job.conv.outputs / BLOCK {
+            let mut x = 0;
+            while x + wide <= job.sl.width {
+                tile512::<2>(job, block, pair, x);
+                x += wide;
+            }
+            if x < job.sl.width {
+                tile512::<1>(job, block, pair, x);
+            }
+        }
+    }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f")]
+unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0: usize) {
+    let (sl, stride) = (job.sl, job.sl.stride);
+    let y0 = pair * PAIR;
+    let w = job.conv.block(block).as_ptr();
+    let mut acc = [[[_mm512_setzero_ps(); XV]; PAIR]; BLOCK];
+    for i in 0..job.conv.inputs {
+        let base = job.src.add(sl.index(i, y0 as isize - 1, x0 as isize - 1));
+        let wi = w.add(i * TAPS * BLOCK_STRIDE);
+        for ky in 0..3 {
+            for kx in 0..3 {
+                let wt = wi.add((ky * 3 + kx) * BLOCK_STRIDE);
+                let at = base.add(ky * stride + kx);
+                let mut s = [[_mm512_setzero_ps(); XV]; PAIR];
+                for (r, row) in s.iter_mut().enumerate() {
+                    for (v, lane) in row.iter_mut().enumerate() {
+                        *lane = _mm512_loadu_ps(at.add(r * stride + v * L512));
+                    }
+                }
+                for (b, acc_b) in acc.iter_mut().enumerate() {
+                    let wv = _mm512_set1_ps(*wt.add(b));
+                    for (acc_r, s_r) in acc_b.iter_mut().zip(&s) {
+                        for (a, &sv) in acc_r.iter_mut().zip(s_r) {
+                            *a = _mm512_fmadd_ps(sv, wv, *a);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let zero = _mm512_setzero_ps();
+    let even = _mm512_set_epi32(30, 28, 26, 24, 22, 20, 18, 16, 14, 12, 10, 8, 6, 4, 2, 0);
+    let odd = _mm512_set_epi32(31, 29, 27, 25, 23, 21, 19, 17, 15, 13, 11, 9, 7, 5, 3, 1);
+    for (b, acc_b) in acc.iter().enumerate() {
+        let o = block * BLOCK + b;
+        let bias = _mm512_set1_ps(job.conv.bias[o]);
+        if job.pool {
+            let m0 = _mm512_max_ps(acc_b[0][0], acc_b[1][0]);
+            let m1 = if XV == 2 {
+                _mm512_max_ps(acc_b[0][XV - 1], acc_b[1][XV - 1])
+            } else {
+                m0
+            };
+            let m = _mm512_max_ps(
+                _mm512_permutex2var_ps(m0, even, m1),
+                _mm512_permutex2var_ps(m0, odd, m1),
+            );
+            let v = _mm512_max_ps(_mm512_add_ps(m, bias), zero);
+            let out = job
+                .dst
+                .add(job.dl.index(o, pair as isize, (x0 / 2) as isize));
+            if XV == 2 {
+                _mm512_storeu_ps(out, v);
+            } else {
+                _mm256_storeu_ps(out, _mm512_castps512_ps256(v));
+            }
+        } else {
+            for (r, acc_r) in acc_b.iter().enumerate() {
+                for (v, &a) in acc_r.iter().enumerate() {
+                    let y = (y0 + r) as isize;
+                    let out = job.dst.add(job.dl.index(o, y, (x0 + v * L512) as isize));
+                    _mm512_storeu_ps(out, _mm512_max_ps(_mm512_add_ps(a, bias), zero));
+                }
+            }
+        }
+    }
+}
+
+/// AVX2 + FMA form of [`super::scalar::conv`].
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA; otherwise as [`conv_avx512`], with
+/// `sl.width` a multiple of 8.
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn conv_avx2(job: &Pass<'_>, pairs: Range<usize>) {
+    for pair in pairs {
+        for block in 0..job.conv.outputs / BLOCK {
+            for x in (0..job.sl.width).step_by(L256) {
+                tile256(job, block, pair, x);
+            }
+        }
+    }
+}
+
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn tile256(job: &Pass<'_>, block: usize, pair: usize, x0: usize) {
+    let (sl, stride) = (job.sl, job.sl.stride);
+    let y0 = pair * PAIR;
+    let w = job.conv.block(block).as_ptr();
+    let mut acc = [[_mm256_setzero_ps(); PAIR]; BLOCK];
+    for i in 0..job.conv.inputs {
+        let base = job.src.add(sl.index(i, y0 as isize - 1, x0 as isize - 1));
+        let wi = w.add(i * TAPS * BLOCK_STRIDE);
+        for ky in 0..3 {
+            for kx in 0..3 {
+                let wt = wi.add((ky * 3 + kx) * BLOCK_STRIDE);
+                let at = base.add(ky * stride + kx);
+                let s0 = _mm256_loadu_ps(at);
+                let s1 = _mm256_loadu_ps(at.add(stride));
+                for (b, acc_b) in acc.iter_mut().enumerate() {
+                    let wv = _mm256_broadcast_ss(&*wt.add(b));
+                    acc_b[0] = _mm256_fmadd_ps(s0, wv, acc_b[0]);
+                    acc_b[1] = _mm256_fmadd_ps(s1, wv, acc_b[1]);
+                }
+            }
+        }
+    }
+    let zero = _mm256_setzero_ps();
+    let evens = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
+    for (b, acc_b) in acc.iter().enumerate() {
+        let o = block * BLOCK + b;
+        let bias = _mm256_set1_ps(job.conv.bias[o]);
+        if job.pool {
+            let m = _mm256_max_ps(acc_b[0], acc_b[1]);
+            // Swap neighbours, keep each pair's maximum, gather the evens.
+            let m = _mm256_max_ps(m, _mm256_permute_ps::<0b10_11_00_01>(m));
+            let m = _mm256_permutevar8x32_ps(m, evens);
+            let v = _mm256_max_ps(_mm256_add_ps(m, bias), zero);
+            let out = job
+                .dst
+                .add(job.dl.index(o, pair as isize, (x0 / 2) as isize));
+            _mm_storeu_ps(out, _mm256_castps256_ps128(v));
+        } else {
+            for (r, &a) in acc_b.iter().enumerate() {
+                let out = job.dst.add(job.dl.index(o, (y0 + r) as isize, x0 as isize));
+                _mm256_storeu_ps(out, _mm256_max_ps(_mm256_add_ps(a, bias), zero));
+            }
+        }
+    }
+}
