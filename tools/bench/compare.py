@@ -19,6 +19,10 @@ machine load hits all of them alike):
 ``--compiled`` adds our fp32 graph compiled for ``--size`` by ``liftfeat
 compile`` (faster to load), in the same rounds.
 
+``--tract-only`` adds our fp32 graph once more with ``--no-native-stem``
+(tract runs the whole graph, the network's first two stages included), in
+the same rounds: the native stem's gain, side by side.
+
 ``--tract-knob KEY=VALUE`` (repeatable) adds our runtime once more per
 graph with that tract setting in its environment, e.g. ``TRACT_AMX_BF16=1``
 (tract's opt-in AMX bf16 kernels for f32 matmul), in the same rounds.
@@ -132,10 +136,11 @@ class PythonEngines:
         return out
 
 
-def liftfeat_bench(args, model, png, runs, env=None):
-    """One ``liftfeat bench --json`` run (``env`` added): its report dict."""
+def liftfeat_bench(args, model, png, runs, env=None, flags=()):
+    """One ``liftfeat bench --json`` run (``env`` added, extra ``flags``):
+    its report dict."""
     cmd = [args.binary, "bench", "--json", "--mnn", "--image", png, "--model", model,
-           "--threads", args.threads, "--iters", runs, "--top-k", "0"]
+           "--threads", args.threads, "--iters", runs, "--top-k", "0", *flags]
     return json.loads(stats.run_checked(cmd, env))
 
 
@@ -147,20 +152,26 @@ def parse_knob(text):
     return key, value
 
 
+#: The ``liftfeat`` flag that leaves the whole graph to tract.
+TRACT_ONLY_FLAG = "--no-native-stem"
+
+
 def our_variants(args, compiled=None):
-    """{label: (graph, env)}: each graph (and ``compiled``, the fp32 graph
-    compiled by ``liftfeat compile``, if given) plain and with each
-    ``--tract-knob``."""
-    graphs = {"liftfeat fp32": args.onnx}
+    """{label: (graph, env, flags)}: each graph (and ``compiled``, the fp32
+    graph compiled by ``liftfeat compile``, if given) plain and with each
+    ``--tract-knob``; with ``--tract-only``, the fp32 graph on tract alone."""
+    graphs = {"liftfeat fp32": (args.onnx, ())}
+    if getattr(args, "tract_only", False):
+        graphs["liftfeat fp32 tract only"] = (args.onnx, (TRACT_ONLY_FLAG,))
     if compiled is not None:
-        graphs["liftfeat fp32 compiled"] = compiled
+        graphs["liftfeat fp32 compiled"] = (compiled, ())
     if args.int8 is not None:
-        graphs["liftfeat int8"] = args.int8
+        graphs["liftfeat int8"] = (args.int8, ())
     out = {}
-    for label, graph in graphs.items():
-        out[label] = (graph, None)
+    for label, (graph, flags) in graphs.items():
+        out[label] = (graph, None, flags)
         for key, value in args.tract_knob:
-            out[f"{label} {key}={value}"] = (graph, {key: value})
+            out[f"{label} {key}={value}"] = (graph, {key: value}, flags)
     return out
 
 
@@ -194,8 +205,9 @@ def measure(args):
         for r in range(args.rounds):
             for name, samples in py.round(args.runs).items():
                 per_round["python"].setdefault(name, []).append(stats.median_ms(samples))
-            for name, (model, env) in ours_models.items():
-                per_round["ours"].setdefault(name, []).append(liftfeat_bench(args, model, png, args.runs, env))
+            for name, (model, env, flags) in ours_models.items():
+                report = liftfeat_bench(args, model, png, args.runs, env, flags)
+                per_round["ours"].setdefault(name, []).append(report)
             print(f"round {r + 1}/{args.rounds} done (load {stats.load_average()})", file=sys.stderr)
         load_after = stats.load_average()
     return per_round, (load_before, load_after)
@@ -266,6 +278,8 @@ def main(argv=None) -> int:
     parser.add_argument("--binary", type=pathlib.Path, default=DEFAULT_BINARY, help="release liftfeat binary")
     parser.add_argument("--tract-knob", type=parse_knob, action="append", default=[],
                         metavar="TRACT_NAME=VALUE", help="also run ours with this tract setting (repeatable)")
+    parser.add_argument("--tract-only", action="store_true",
+                        help="also our fp32 graph with the whole network on tract (no native stem)")
     parser.add_argument("--compiled", action="store_true",
                         help="also run the fp32 graph compiled for --size (liftfeat compile)")
     parser.add_argument("--json-out", type=pathlib.Path, help="also write every measurement here")

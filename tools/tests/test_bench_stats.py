@@ -45,14 +45,22 @@ def test_knobs_parse_and_add_one_variant_per_graph():
             parse_knob(bad)
     args = types.SimpleNamespace(onnx="f.onnx", int8="q.onnx", tract_knob=[("TRACT_AMX_BF16", "1")])
     assert our_variants(args) == {
-        "liftfeat fp32": ("f.onnx", None),
-        "liftfeat fp32 TRACT_AMX_BF16=1": ("f.onnx", {"TRACT_AMX_BF16": "1"}),
-        "liftfeat int8": ("q.onnx", None),
-        "liftfeat int8 TRACT_AMX_BF16=1": ("q.onnx", {"TRACT_AMX_BF16": "1"}),
+        "liftfeat fp32": ("f.onnx", None, ()),
+        "liftfeat fp32 TRACT_AMX_BF16=1": ("f.onnx", {"TRACT_AMX_BF16": "1"}, ()),
+        "liftfeat int8": ("q.onnx", None, ()),
+        "liftfeat int8 TRACT_AMX_BF16=1": ("q.onnx", {"TRACT_AMX_BF16": "1"}, ()),
     }
     args.tract_knob = []
     assert our_variants(args, "f.lfc") == {
-        "liftfeat fp32": ("f.onnx", None),
-        "liftfeat fp32 compiled": ("f.lfc", None),
-        "liftfeat int8": ("q.onnx", None),
+        "liftfeat fp32": ("f.onnx", None, ()),
+        "liftfeat fp32 compiled": ("f.lfc", None, ()),
+        "liftfeat int8": ("q.onnx", None, ()),
+    }
+
+
+def test_tract_only_adds_the_fp32_graph_without_the_native_stem():
+    args = types.SimpleNamespace(onnx="f.onnx", int8=None, tract_knob=[], tract_only=True)
+    assert our_variants(args) == {
+        "liftfeat fp32": ("f.onnx", None, ()),
+        "liftfeat fp32 tract only": ("f.onnx", None, ("--no-native-stem",)),
     }

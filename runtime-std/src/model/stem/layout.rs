@@ -19,7 +19,7 @@ pub(crate) const BORDER: usize = 1;
 const ROW_ALIGN: usize = 16;
 
 /// Where element `(c, y, x)` of a `channels x height x width` map lives in
-/// its buffer: `origin + c * plane + y * stride + x`.
+/// its buffer: `origin + c * plane + (y - row_shift) * stride + x`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Layout {
     /// Channels.
@@ -34,6 +34,8 @@ pub(crate) struct Layout {
     pub plane: usize,
     /// Index of element `(0, 0, 0)`.
     pub origin: usize,
+    /// Map row held in buffer row 0: a band of a taller map.
+    pub row_shift: isize,
 }
 
 impl Layout {
@@ -48,6 +50,7 @@ impl Layout {
             stride,
             plane: stride * (height + 2 * BORDER),
             origin: BORDER * stride + BORDER,
+            row_shift: 0,
         }
     }
 
@@ -60,7 +63,14 @@ impl Layout {
             stride: width,
             plane: width * height,
             origin: 0,
+            row_shift: 0,
         }
+    }
+
+    /// This layout holding rows `first..` of a taller map.
+    pub fn with_first_row(mut self, first: isize) -> Self {
+        self.row_shift = first;
+        self
     }
 
     /// Floats the buffer needs.
@@ -71,7 +81,7 @@ impl Layout {
     /// Index of element `(c, y, x)`; `y` and `x` may reach into the border.
     #[inline]
     pub fn index(&self, c: usize, y: isize, x: isize) -> usize {
-        let offset = y * self.stride as isize + x;
+        let offset = (y - self.row_shift) * self.stride as isize + x;
         (self.origin + c * self.plane).wrapping_add_signed(offset)
     }
 }

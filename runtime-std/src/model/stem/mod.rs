@@ -8,7 +8,9 @@
 //! (BENCHMARKS.md, "Native stem"). Here a tile holds two rows by six
 //! channels by 8-32 columns in registers over every input channel and tap,
 //! the ReLU and the pooling are applied in the same pass, and no padding
-//! pass is needed: the maps keep a zero border.
+//! pass is needed: the maps keep a zero border. The maps of conv1a and
+//! conv2a are never held whole: each is made a band of rows at a time, just
+//! before conv1b or conv2b reads it, so the band stays in cache.
 //!
 //! It is used when the graph starts with exactly that chain
 //! ([`graph::find`]) and the CPU has a kernel (AVX-512F or AVX2 + FMA on
@@ -20,6 +22,39 @@ mod file;
 mod graph;
 mod layout;
 mod scalar;
+
+/// Runs `$body` once for each output channel of a block, with `$b` bound
+/// to the constant 0, 1, .. 5: the kernels' accumulator arrays are then
+/// only indexed by constants and stay in registers.
+macro_rules! each_block {
+    ($b:ident => $body:block) => {{
+        const _: () = assert!(super::layout::BLOCK == 6);
+        {
+            let $b: usize = 0;
+            $body
+        }
+        {
+            let $b: usize = 1;
+            $body
+        }
+        {
+            let $b: usize = 2;
+            $body
+        }
+        {
+            let $b: usize = 3;
+            $body
+        }
+        {
+            let $b: usize = 4;
+            $body
+        }
+        {
+            let $b: usize = 5;
+            $body
+        }
+    }};
+}
 
 #[cfg(target_arch = "aarch64")]
 mod neon;
@@ -36,10 +71,14 @@ use liftfeat_core::view::GridSize;
 
 pub(crate) use file::{from_bytes, to_bytes};
 pub(crate) use graph::{cut, find, StemWeights};
-use layout::{Layout, Pass, CHANNELS, PAIR};
+use layout::{Layout, PackedConv, Pass, BORDER, CHANNELS, PAIR};
 
 /// Resolution divisor at the stem's output (two 2x2 poolings).
 pub(crate) const OUTPUT_SCALE: usize = 4;
+/// Row pairs of a stage's output per band of its first convolution's map.
+const BAND_PAIRS: usize = 4;
+/// Rows of a band: two per pair and one more on each side.
+const BAND_ROWS: usize = PAIR * BAND_PAIRS + 2;
 
 /// The SIMD kernel family this CPU runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -127,12 +166,11 @@ pub(crate) struct Stem {
     input: GridSize,
     /// Normalised image, one channel, with border.
     normed: Vec<f32>,
-    /// conv1a output, full resolution, with border.
-    full: Vec<f32>,
+    /// One band per thread for conv1a, and one for conv2a: each stage
+    /// has its own, whose zero border columns no other layout overwrites.
+    bands: [Vec<Vec<f32>>; 2],
     /// Pooled conv1b output, half resolution, with border.
     half: Vec<f32>,
-    /// conv2a output, half resolution, with border.
-    half2: Vec<f32>,
 }
 
 impl Stem {
@@ -166,16 +204,16 @@ impl Stem {
         if !even || !(width / 2).is_multiple_of(isa.width_multiple()) {
             return None;
         }
-        let [normed, full, half, half2] = layouts(input);
+        let Layouts { normed, half, .. } = Layouts::new(input);
+        let threads = threads.max(1);
         Some(Self {
             weights,
             isa,
-            threads: threads.max(1),
+            threads,
             input,
             normed: vec![0.0; normed.len()],
-            full: vec![0.0; full.len()],
+            bands: [width, width / 2].map(|w| vec![vec![0.0; band_layout(w).len()]; threads]),
             half: vec![0.0; half.len()],
-            half2: vec![0.0; half2.len()],
         })
     }
 
@@ -187,9 +225,11 @@ impl Stem {
             threads: self.threads,
             input: self.input,
             normed: vec![0.0; self.normed.len()],
-            full: vec![0.0; self.full.len()],
+            bands: self
+                .bands
+                .each_ref()
+                .map(|set| set.iter().map(|b| vec![0.0; b.len()]).collect()),
             half: vec![0.0; self.half.len()],
-            half2: vec![0.0; self.half2.len()],
         }
     }
 
@@ -201,104 +241,185 @@ impl Stem {
     /// Runs the stem on a `H x W` network input into `out`, a dense
     /// [`Stem::output_shape`] map.
     pub fn run(&mut self, image: &[f32], out: &mut [f32]) {
-        let [nl, fl, hl, _] = layouts(self.input);
-        let ol = output_layout(self.input);
+        let l = Layouts::new(self.input);
         debug_assert_eq!(image.len(), self.input.height * self.input.width);
-        debug_assert_eq!(out.len(), ol.len());
-        self.weights.norm.apply(image, &mut self.normed, &nl);
+        debug_assert_eq!(out.len(), l.out.len());
+        self.weights.norm.apply(image, &mut self.normed, &l.normed);
         let [c1a, c1b, c2a, c2b] = &self.weights.layers;
-        let full_pairs = self.input.height / PAIR;
-        let half_pairs = full_pairs / 2;
-        let passes = [
-            (
-                self.normed.as_ptr(),
-                &nl,
-                c1a,
-                self.full.as_mut_ptr(),
-                &fl,
-                false,
-                full_pairs,
-            ),
-            (
-                self.full.as_ptr(),
-                &fl,
-                c1b,
-                self.half.as_mut_ptr(),
-                &hl,
-                true,
-                full_pairs,
-            ),
-            (
-                self.half.as_ptr(),
-                &hl,
-                c2a,
-                self.half2.as_mut_ptr(),
-                &hl,
-                false,
-                half_pairs,
-            ),
-            (
-                self.half2.as_ptr(),
-                &hl,
-                c2b,
-                out.as_mut_ptr(),
-                &ol,
-                true,
-                half_pairs,
-            ),
-        ];
-        for (src, sl, conv, dst, dl, pool, pairs) in passes {
-            let pass = Pass {
-                src,
-                sl,
-                conv,
-                dst,
-                dl,
-                pool,
-            };
-            self.run_layer(&pass, pairs);
-        }
+        let stage1 = Stage {
+            isa: self.isa,
+            first: c1a,
+            second: c1b,
+            src: self.normed.as_ptr(),
+            sl: &l.normed,
+            bl: &band_layout(self.input.width),
+            dst: self.half.as_mut_ptr(),
+            dl: &l.half,
+        };
+        stage1.run_on(&mut self.bands[0], self.threads);
+        let stage2 = Stage {
+            isa: self.isa,
+            first: c2a,
+            second: c2b,
+            src: self.half.as_ptr(),
+            sl: &l.half,
+            bl: &band_layout(self.input.width / 2),
+            dst: out.as_mut_ptr(),
+            dl: &l.out,
+        };
+        stage2.run_on(&mut self.bands[1], self.threads);
+    }
+}
+
+/// One stage: a 3x3 convolution with ReLU, then another with ReLU and the
+/// 2x2 pool. The first one's map is made a band of rows at a time, just
+/// before the second reads it.
+struct Stage<'a> {
+    isa: Isa,
+    first: &'a PackedConv,
+    second: &'a PackedConv,
+    /// Stage input, laid out as `sl`, with its zero border.
+    src: *const f32,
+    sl: &'a Layout,
+    /// Layout of a band.
+    bl: &'a Layout,
+    /// Stage output (pooled), laid out as `dl`.
+    dst: *mut f32,
+    dl: &'a Layout,
+}
+
+// SAFETY: the threads read `src` and write disjoint rows of `dst`; each
+// has its own band.
+unsafe impl Send for Stage<'_> {}
+unsafe impl Sync for Stage<'_> {}
+
+impl Stage<'_> {
+    /// Row pairs of the stage's input.
+    fn pairs(&self) -> usize {
+        self.sl.height / PAIR
     }
 
-    /// One layer over `pairs` row pairs, split in contiguous runs over the
-    /// threads (the first on the calling thread).
-    fn run_layer(&self, pass: &Pass<'_>, pairs: usize) {
-        let isa = self.isa;
-        let chunk = pairs.div_ceil(self.threads.min(pairs).max(1));
-        // SAFETY: the buffers match their layouts (`layouts`), the widths
-        // suit the kernel (`with_isa`), and each thread gets its own rows.
-        let job = |range: Range<usize>| unsafe { isa.conv(pass, range) };
+    /// The whole stage, its row pairs split in contiguous runs over the
+    /// threads (the first on the calling thread), one band each.
+    fn run_on(&self, bands: &mut [Vec<f32>], threads: usize) {
+        let pairs = self.pairs();
+        let chunk = pairs.div_ceil(threads.min(pairs).max(1));
+        let Some((first, rest)) = bands.split_first_mut() else {
+            return;
+        };
         std::thread::scope(|scope| {
-            let mut start = chunk.min(pairs);
-            while start < pairs {
+            for (t, band) in rest.iter_mut().enumerate() {
+                let start = ((t + 1) * chunk).min(pairs);
                 let end = (start + chunk).min(pairs);
-                scope.spawn(move || job(start..end));
-                start = end;
+                if start < end {
+                    scope.spawn(move || self.run(band, start..end));
+                }
             }
-            job(0..chunk.min(pairs));
+            self.run(first, 0..chunk.min(pairs));
         });
     }
+
+    /// The second convolution + pool for the row pairs `range`, with `band`
+    /// for the first one. A band's last three rows are the next band's
+    /// first three (moved, not computed again).
+    fn run(&self, band: &mut [f32], range: Range<usize>) {
+        let pairs = self.pairs();
+        let mut p0 = range.start;
+        // First pair of the first convolution still to compute.
+        let mut next = p0.saturating_sub(1);
+        while p0 < range.end {
+            let p1 = (p0 + BAND_PAIRS).min(range.end);
+            // Band row 0 holds map row 2 p0 - 1, the row above the pairs.
+            let bl = self.bl.with_first_row((PAIR * p0) as isize - 1);
+            if p0 == 0 {
+                zero_row(band, &bl, -1);
+            }
+            if p0 > range.start {
+                carry_rows(band, self.bl);
+            }
+            let first = Pass {
+                src: self.src,
+                sl: self.sl,
+                conv: self.first,
+                dst: band.as_mut_ptr(),
+                dl: &bl,
+                pool: false,
+            };
+            let second = Pass {
+                src: band.as_ptr(),
+                sl: &bl,
+                conv: self.second,
+                dst: self.dst,
+                dl: self.dl,
+                pool: true,
+            };
+            let end = (p1 + 1).min(pairs);
+            // SAFETY: the maps match their layouts; the first convolution's
+            // rows up to 2 p1 + 2 fall in the band with its border rows,
+            // and this thread alone writes the band and rows p0..p1 of the
+            // output.
+            unsafe { self.isa.conv(&first, next..end) };
+            if p1 == pairs {
+                zero_row(band, &bl, (PAIR * p1) as isize);
+            }
+            // SAFETY: as above.
+            unsafe { self.isa.conv(&second, p0..p1) };
+            next = end;
+            p0 = p1;
+        }
+    }
 }
 
-/// Layouts of the normalised input, the conv1a map, and the two
-/// half-resolution maps.
-fn layouts(input: GridSize) -> [Layout; 4] {
-    let GridSize { height, width } = input;
-    let half = Layout::padded(CHANNELS, height / 2, width / 2);
-    [
-        Layout::padded(1, height, width),
-        Layout::padded(CHANNELS, height, width),
-        half,
-        half,
-    ]
+/// Rows a band hands on to the next: the next band's rows 0, 1, 2 are this
+/// band's last three.
+const CARRIED_ROWS: usize = 3;
+
+/// Moves the last [`CARRIED_ROWS`] rows of a full band (`layout`, its rows
+/// `BAND_ROWS - 2 ..= BAND_ROWS`, the bottom border row included) to its
+/// rows `0..3`, every channel.
+fn carry_rows(band: &mut [f32], layout: &Layout) {
+    let from = (BAND_ROWS + 1 - CARRIED_ROWS) as isize;
+    let len = CARRIED_ROWS * layout.stride;
+    for c in 0..layout.channels {
+        let src = layout.index(c, from, -(BORDER as isize));
+        let dst = layout.index(c, 0, -(BORDER as isize));
+        band.copy_within(src..src + len, dst);
+    }
 }
 
-fn output_layout(input: GridSize) -> Layout {
-    Layout::dense(
-        CHANNELS,
-        input.height / OUTPUT_SCALE,
-        input.width / OUTPUT_SCALE,
-    )
+/// Zeroes row `y` of every channel of a band (the map's top or bottom
+/// padding).
+fn zero_row(band: &mut [f32], layout: &Layout, y: isize) {
+    for c in 0..layout.channels {
+        let at = layout.index(c, y, 0);
+        band[at..at + layout.width].fill(0.0);
+    }
+}
+
+/// Layout of a band of a map `width` wide.
+fn band_layout(width: usize) -> Layout {
+    Layout::padded(CHANNELS, BAND_ROWS, width)
+}
+
+/// The maps the stem keeps whole.
+struct Layouts {
+    /// The normalised input.
+    normed: Layout,
+    /// Stage 1's output, stage 2's input.
+    half: Layout,
+    /// The stem's output (dense, as tract takes it).
+    out: Layout,
+}
+
+impl Layouts {
+    fn new(input: GridSize) -> Self {
+        let GridSize { height, width } = input;
+        Self {
+            normed: Layout::padded(1, height, width),
+            half: Layout::padded(CHANNELS, height / 2, width / 2),
+            out: Layout::dense(CHANNELS, height / OUTPUT_SCALE, width / OUTPUT_SCALE),
+        }
+    }
 }
 
 /// Shape of the stem's output for `input`.

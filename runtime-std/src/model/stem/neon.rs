@@ -57,7 +57,8 @@ pub(super) unsafe fn conv_neon(job: &Pass<'_>, pairs: Range<usize>) {
                     }
                 }
                 let zero = vdupq_n_f32(0.0);
-                for (b, acc_b) in acc.iter().enumerate() {
+                each_block!(b => {
+                    let acc_b = &acc[b];
                     let o = block * BLOCK + b;
                     let bias = vdupq_n_f32(conv.bias[o]);
                     if pool {
@@ -75,7 +76,7 @@ pub(super) unsafe fn conv_neon(job: &Pass<'_>, pairs: Range<usize>) {
                             }
                         }
                     }
-                }
+                });
             }
         }
     }

@@ -152,6 +152,56 @@ fn random_weights(seed: &mut u32) -> StemWeights {
     }
 }
 
+/// The stem layer by layer on whole maps, with the scalar convolution: no
+/// bands, no threads.
+fn whole_maps(weights: &StemWeights, input: GridSize, image: &[f32]) -> Vec<f32> {
+    let GridSize { height, width } = input;
+    let maps = [
+        Layout::padded(1, height, width),
+        Layout::padded(CHANNELS, height, width),
+        Layout::padded(CHANNELS, height / 2, width / 2),
+        Layout::padded(CHANNELS, height / 2, width / 2),
+        Layout::dense(CHANNELS, height / 4, width / 4),
+    ];
+    let mut bufs: Vec<Vec<f32>> = maps.iter().map(|l| vec![0.0; l.len()]).collect();
+    weights.norm.apply(image, &mut bufs[0], &maps[0]);
+    for (k, conv) in weights.layers.iter().enumerate() {
+        let pool = k % 2 == 1;
+        let (done, rest) = bufs.split_at_mut(k + 1);
+        let dst = &mut rest[0];
+        let pairs = maps[k].height / PAIR;
+        scalar::conv(
+            &done[k],
+            &maps[k],
+            conv,
+            &maps[k + 1],
+            0..pairs,
+            pool,
+            |at, v| dst[at] = v,
+        );
+    }
+    bufs.pop().expect("output map")
+}
+
+#[test]
+fn normalisation_gives_zero_mean_and_unit_variance() {
+    let norm = InstanceNorm::new(0.0, 1.0, 0.0);
+    let layout = Layout::padded(1, 2, 16);
+    let image: Vec<f32> = (0..32).map(|v| (v * v) as f32).collect();
+    let mut out = vec![f32::NAN; layout.len()];
+    norm.apply(&image, &mut out, &layout);
+    let values: Vec<f64> = (0..2)
+        .flat_map(|y| (0..16).map(move |x| (y, x)))
+        .map(|(y, x)| f64::from(out[layout.index(0, y, x)]))
+        .collect();
+    let mean = values.iter().sum::<f64>() / 32.0;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 32.0;
+    assert!(
+        mean.abs() < 1e-6 && (var - 1.0).abs() < 1e-5,
+        "{mean} {var}"
+    );
+}
+
 #[test]
 fn every_kernel_runs_the_whole_stem_as_the_scalar_one() {
     let mut seed = 7;
@@ -161,9 +211,8 @@ fn every_kernel_runs_the_whole_stem_as_the_scalar_one() {
         .map(|_| noise(&mut seed) + 0.5)
         .collect();
     let len = output_shape(input).iter().product();
-    let mut want = vec![0.0; len];
-    let mut scalar = Stem::with_isa(Arc::clone(&weights), input, 1, Isa::Scalar).expect("stem");
-    scalar.run(&image, &mut want);
+    let want = whole_maps(&weights, input, &image);
+    assert_eq!(want.len(), len);
     let scale = want.iter().fold(0.0f32, |a, &v| a.max(v.abs()));
     assert!(scale > 0.0, "the test stem is all zero");
     for isa in families() {

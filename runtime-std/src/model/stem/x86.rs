@@ -43,7 +43,8 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
     let (sl, stride) = (job.sl, job.sl.stride);
     let y0 = pair * PAIR;
     let w = job.conv.block(block).as_ptr();
-    let mut acc = [[[_mm512_setzero_ps(); XV]; PAIR]; BLOCK];
+    // Flat, index-addressed arrays: LLVM keeps them in registers.
+    let mut acc = [_mm512_setzero_ps(); BLOCK * PAIR * 2];
     for i in 0..job.conv.inputs {
         let base = job.src.add(sl.index(i, y0 as isize - 1, x0 as isize - 1));
         let wi = w.add(i * TAPS * BLOCK_STRIDE);
@@ -51,18 +52,16 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
             for kx in 0..3 {
                 let wt = wi.add((ky * 3 + kx) * BLOCK_STRIDE);
                 let at = base.add(ky * stride + kx);
-                let mut s = [[_mm512_setzero_ps(); XV]; PAIR];
-                for (r, row) in s.iter_mut().enumerate() {
-                    for (v, lane) in row.iter_mut().enumerate() {
-                        *lane = _mm512_loadu_ps(at.add(r * stride + v * L512));
+                let mut s = [_mm512_setzero_ps(); PAIR * 2];
+                for r in 0..PAIR {
+                    for v in 0..XV {
+                        s[r * XV + v] = _mm512_loadu_ps(at.add(r * stride + v * L512));
                     }
                 }
-                for (b, acc_b) in acc.iter_mut().enumerate() {
+                for b in 0..BLOCK {
                     let wv = _mm512_set1_ps(*wt.add(b));
-                    for (acc_r, s_r) in acc_b.iter_mut().zip(&s) {
-                        for (a, &sv) in acc_r.iter_mut().zip(s_r) {
-                            *a = _mm512_fmadd_ps(sv, wv, *a);
-                        }
+                    for k in 0..PAIR * XV {
+                        acc[b * PAIR * XV + k] = _mm512_fmadd_ps(s[k], wv, acc[b * PAIR * XV + k]);
                     }
                 }
             }
@@ -71,13 +70,16 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
     let zero = _mm512_setzero_ps();
     let even = _mm512_set_epi32(30, 28, 26, 24, 22, 20, 18, 16, 14, 12, 10, 8, 6, 4, 2, 0);
     let odd = _mm512_set_epi32(31, 29, 27, 25, 23, 21, 19, 17, 15, 13, 11, 9, 7, 5, 3, 1);
-    for (b, acc_b) in acc.iter().enumerate() {
+    // Constant indices only: a loop over the blocks here would make LLVM
+    // keep `acc` in memory, storing every FMA result (measured 2.7x slower).
+    each_block!(b => {
+        let acc_b = |r: usize, v: usize| acc[(b * PAIR + r) * XV + v];
         let o = block * BLOCK + b;
         let bias = _mm512_set1_ps(job.conv.bias[o]);
         if job.pool {
-            let m0 = _mm512_max_ps(acc_b[0][0], acc_b[1][0]);
+            let m0 = _mm512_max_ps(acc_b(0, 0), acc_b(1, 0));
             let m1 = if XV == 2 {
-                _mm512_max_ps(acc_b[0][XV - 1], acc_b[1][XV - 1])
+                _mm512_max_ps(acc_b(0, XV - 1), acc_b(1, XV - 1))
             } else {
                 m0
             };
@@ -95,15 +97,15 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
                 _mm256_storeu_ps(out, _mm512_castps512_ps256(v));
             }
         } else {
-            for (r, acc_r) in acc_b.iter().enumerate() {
-                for (v, &a) in acc_r.iter().enumerate() {
+            for r in 0..PAIR {
+                for v in 0..XV {
                     let y = (y0 + r) as isize;
                     let out = job.dst.add(job.dl.index(o, y, (x0 + v * L512) as isize));
-                    _mm512_storeu_ps(out, _mm512_max_ps(_mm512_add_ps(a, bias), zero));
+                    _mm512_storeu_ps(out, _mm512_max_ps(_mm512_add_ps(acc_b(r, v), bias), zero));
                 }
             }
         }
-    }
+    });
 }
 
 /// AVX2 + FMA form of [`super::scalar::conv`].
@@ -148,7 +150,8 @@ unsafe fn tile256(job: &Pass<'_>, block: usize, pair: usize, x0: usize) {
     }
     let zero = _mm256_setzero_ps();
     let evens = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
-    for (b, acc_b) in acc.iter().enumerate() {
+    each_block!(b => {
+        let acc_b = &acc[b];
         let o = block * BLOCK + b;
         let bias = _mm256_set1_ps(job.conv.bias[o]);
         if job.pool {
@@ -167,5 +170,5 @@ unsafe fn tile256(job: &Pass<'_>, block: usize, pair: usize, x0: usize) {
                 _mm256_storeu_ps(out, _mm256_max_ps(_mm256_add_ps(a, bias), zero));
             }
         }
-    }
+    });
 }
