@@ -106,7 +106,7 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
     };
     let (model, stem_bytes) = match found {
         Some((weights, outlet)) => {
-            let runs = Stem::new_or_scalar(Arc::new(weights.clone()), config.input, 1);
+            let runs = Stem::new_or_scalar(Arc::new(weights.clone()), config.input);
             if runs.is_none() {
                 return Err(refused("the native stem cannot run this input size"));
             }
@@ -253,7 +253,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         false => {
             let weights = stem::from_bytes(stem_bytes)
                 .ok_or_else(|| refused("its stem section has the wrong length"))?;
-            let native = Stem::new_or_scalar(Arc::new(weights), config.input, config.threads)
+            let native = Stem::new_or_scalar(Arc::new(weights), config.input)
                 .ok_or_else(|| refused("the native stem cannot run this input size"))?;
             Some(native)
         }

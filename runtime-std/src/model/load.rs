@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use liftfeat_core::view::GridSize;
 use liftfeat_core::{CELL, DESCRIPTOR_DIM, KEYPOINT_CHANNELS, NORMAL_CHANNELS};
+use rayon::ThreadPool;
 use tract_onnx::pb;
 use tract_onnx::prelude::{
     tract_linalg::multithread::Executor, Datum, Framework, InferenceFact, InferenceModel,
@@ -32,6 +33,8 @@ pub(super) struct Loaded {
     pub timings: LoadTimings,
     /// The native stem, when the plan starts after it.
     pub stem: Option<Stem>,
+    /// The model's own thread pool (`threads > 1`), shared with tract.
+    pub pool: Option<Arc<ThreadPool>>,
 }
 
 fn invalid(e: tract_onnx::prelude::TractError) -> Error {
@@ -80,7 +83,7 @@ fn split_stem(
     let Some((weights, outlet)) = stem::find(proto, &model) else {
         return Ok((model, None));
     };
-    match Stem::new(Arc::new(weights), config.input, config.threads) {
+    match Stem::new(Arc::new(weights), config.input) {
         Some(native) => Ok((cut_stem(model, outlet, config)?, Some(native))),
         None => Ok((model, None)),
     }
@@ -127,8 +130,9 @@ pub(super) fn runnable(
     marks: [Instant; 3],
 ) -> Result<Loaded> {
     let [t0, t1, t2] = marks;
+    let pool = thread_pool(threads)?;
     let options = RunOptions {
-        executor: executor(threads)?,
+        executor: pool.clone().map(Executor::MultiThread),
         ..RunOptions::default()
     };
     let plan = optimised
@@ -144,6 +148,7 @@ pub(super) fn runnable(
             optimise: t3 - t2,
         },
         stem: None,
+        pool,
     })
 }
 
@@ -169,8 +174,8 @@ pub(super) fn unwind_to_error<T>(
     }
 }
 
-/// A private tract thread pool for `threads > 1`, none (the calling thread) otherwise.
-fn executor(threads: usize) -> Result<Option<Executor>> {
+/// A private thread pool for `threads > 1`, none (the calling thread) otherwise.
+fn thread_pool(threads: usize) -> Result<Option<Arc<ThreadPool>>> {
     if threads <= 1 {
         return Ok(None);
     }
@@ -182,7 +187,7 @@ fn executor(threads: usize) -> Result<Option<Executor>> {
             threads,
             reason: e.to_string(),
         })?;
-    Ok(Some(Executor::MultiThread(Arc::new(pool))))
+    Ok(Some(Arc::new(pool)))
 }
 
 /// Checks the single `image` input (`1 x 1 x ? x ?`, f32 or untyped) and

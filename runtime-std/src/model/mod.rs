@@ -23,6 +23,8 @@ use std::time::Duration;
 use liftfeat_core::backend::{Backend, NetworkOutputs};
 use liftfeat_core::view::GridSize;
 use liftfeat_core::INPUT_MULTIPLE;
+use rayon::ThreadPool;
+use tract_onnx::prelude::tract_linalg::multithread::{current_tract_executor, Executor};
 use tract_onnx::prelude::{IntoTValue, TValue, TVec, Tensor, TypedRunnableModel, TypedSimpleState};
 
 use crate::error::{Error, Result};
@@ -136,6 +138,8 @@ pub struct Model {
     timings: LoadTimings,
     /// The native stem and its output buffer, when the plan starts after it.
     stem: Option<(stem::Stem, Vec<f32>)>,
+    /// The model's own thread pool (`threads > 1`), shared with tract.
+    pool: Option<Arc<ThreadPool>>,
 }
 
 impl Model {
@@ -180,6 +184,7 @@ impl Model {
             outputs: OutputStore::default(),
             timings: loaded.timings,
             stem: loaded.stem.map(with_buffer),
+            pool: loaded.pool,
         })
     }
 
@@ -231,6 +236,7 @@ impl Model {
             outputs: OutputStore::default(),
             timings: LoadTimings::default(),
             stem: self.stem.as_ref().map(|(s, _)| with_buffer(s.fork())),
+            pool: self.pool.clone(),
         })
     }
 
@@ -268,7 +274,16 @@ impl Model {
         let inference = |e: tract_onnx::prelude::TractError| Error::Inference(format!("{e:#}"));
         let tensor = match &mut self.stem {
             Some((stem, out)) => {
-                stem.run(image, out);
+                // The model's pool, or tract's default one (a board's).
+                let default = match current_tract_executor() {
+                    Executor::MultiThread(pool) => Some(pool),
+                    _ => None,
+                };
+                stem.run(
+                    image,
+                    out,
+                    self.pool.as_ref().or(default.as_ref()).map(|p| &**p),
+                );
                 Tensor::from_shape(&stem.output_shape(), out).map_err(inference)?
             }
             None => Tensor::from_shape(&[1, 1, height, width], image).map_err(inference)?,

@@ -68,6 +68,7 @@ use std::ops::Range;
 use std::sync::Arc;
 
 use liftfeat_core::view::GridSize;
+use rayon::ThreadPool;
 
 pub(crate) use file::{from_bytes, to_bytes};
 pub(crate) use graph::{cut, find, StemWeights};
@@ -162,7 +163,6 @@ impl Isa {
 pub(crate) struct Stem {
     weights: Arc<StemWeights>,
     isa: Isa,
-    threads: usize,
     input: GridSize,
     /// Normalised image, one channel, with border.
     normed: Vec<f32>,
@@ -174,45 +174,34 @@ pub(crate) struct Stem {
 }
 
 impl Stem {
-    /// A stem for `input` on `threads`; `None` if this CPU has no SIMD
-    /// kernel or the input size does not suit it.
-    pub fn new(weights: Arc<StemWeights>, input: GridSize, threads: usize) -> Option<Self> {
+    /// A stem for `input`; `None` if this CPU has no SIMD kernel or the
+    /// input size does not suit it.
+    pub fn new(weights: Arc<StemWeights>, input: GridSize) -> Option<Self> {
         let isa = Isa::detect()?;
-        Self::with_isa(weights, input, threads, isa)
+        Self::with_isa(weights, input, isa)
     }
 
     /// As [`Stem::new`], with the plain-Rust kernel where this CPU has no
     /// SIMD one; `None` only if the input size does not suit the stem.
-    pub fn new_or_scalar(
-        weights: Arc<StemWeights>,
-        input: GridSize,
-        threads: usize,
-    ) -> Option<Self> {
+    pub fn new_or_scalar(weights: Arc<StemWeights>, input: GridSize) -> Option<Self> {
         let isa = Isa::detect().unwrap_or(Isa::Scalar);
-        Self::with_isa(weights.clone(), input, threads, isa)
-            .or_else(|| Self::with_isa(weights, input, threads, Isa::Scalar))
+        Self::with_isa(weights.clone(), input, isa)
+            .or_else(|| Self::with_isa(weights, input, Isa::Scalar))
     }
 
-    fn with_isa(
-        weights: Arc<StemWeights>,
-        input: GridSize,
-        threads: usize,
-        isa: Isa,
-    ) -> Option<Self> {
+    fn with_isa(weights: Arc<StemWeights>, input: GridSize, isa: Isa) -> Option<Self> {
         let GridSize { height, width } = input;
         let even = height.is_multiple_of(OUTPUT_SCALE) && width.is_multiple_of(OUTPUT_SCALE);
         if !even || !(width / 2).is_multiple_of(isa.width_multiple()) {
             return None;
         }
         let Layouts { normed, half, .. } = Layouts::new(input);
-        let threads = threads.max(1);
         Some(Self {
             weights,
             isa,
-            threads,
             input,
             normed: vec![0.0; normed.len()],
-            bands: [width, width / 2].map(|w| vec![vec![0.0; band_layout(w).len()]; threads]),
+            bands: [Vec::new(), Vec::new()],
             half: vec![0.0; half.len()],
         })
     }
@@ -222,13 +211,9 @@ impl Stem {
         Self {
             weights: Arc::clone(&self.weights),
             isa: self.isa,
-            threads: self.threads,
             input: self.input,
             normed: vec![0.0; self.normed.len()],
-            bands: self
-                .bands
-                .each_ref()
-                .map(|set| set.iter().map(|b| vec![0.0; b.len()]).collect()),
+            bands: [Vec::new(), Vec::new()],
             half: vec![0.0; self.half.len()],
         }
     }
@@ -239,8 +224,15 @@ impl Stem {
     }
 
     /// Runs the stem on a `H x W` network input into `out`, a dense
-    /// [`Stem::output_shape`] map.
-    pub fn run(&mut self, image: &[f32], out: &mut [f32]) {
+    /// [`Stem::output_shape`] map, on the workers of `pool` (none: on the
+    /// calling thread).
+    pub fn run(&mut self, image: &[f32], out: &mut [f32], pool: Option<&ThreadPool>) {
+        let workers = pool.map_or(1, |p| p.current_num_threads().max(1));
+        let widths = [self.input.width, self.input.width / 2];
+        for (set, width) in self.bands.iter_mut().zip(widths) {
+            // Zeroed once: the kernels never write a band's border columns.
+            set.resize_with(workers, || vec![0.0; band_layout(width).len()]);
+        }
         let l = Layouts::new(self.input);
         debug_assert_eq!(image.len(), self.input.height * self.input.width);
         debug_assert_eq!(out.len(), l.out.len());
@@ -256,7 +248,7 @@ impl Stem {
             dst: self.half.as_mut_ptr(),
             dl: &l.half,
         };
-        stage1.run_on(&mut self.bands[0], self.threads);
+        stage1.run_on(&mut self.bands[0], pool);
         let stage2 = Stage {
             isa: self.isa,
             first: c2a,
@@ -267,7 +259,7 @@ impl Stem {
             dst: out.as_mut_ptr(),
             dl: &l.out,
         };
-        stage2.run_on(&mut self.bands[1], self.threads);
+        stage2.run_on(&mut self.bands[1], pool);
     }
 }
 
@@ -300,22 +292,24 @@ impl Stage<'_> {
     }
 
     /// The whole stage, its row pairs split in contiguous runs over the
-    /// threads (the first on the calling thread), one band each.
-    fn run_on(&self, bands: &mut [Vec<f32>], threads: usize) {
+    /// workers of `pool` (or on the calling thread), one band each.
+    fn run_on(&self, bands: &mut [Vec<f32>], pool: Option<&ThreadPool>) {
         let pairs = self.pairs();
-        let chunk = pairs.div_ceil(threads.min(pairs).max(1));
-        let Some((first, rest)) = bands.split_first_mut() else {
+        let Some(pool) = pool.filter(|_| bands.len() > 1) else {
+            if let Some(band) = bands.first_mut() {
+                self.run(band, 0..pairs);
+            }
             return;
         };
-        std::thread::scope(|scope| {
-            for (t, band) in rest.iter_mut().enumerate() {
-                let start = ((t + 1) * chunk).min(pairs);
+        let chunk = pairs.div_ceil(bands.len().min(pairs).max(1));
+        pool.scope(|scope| {
+            for (t, band) in bands.iter_mut().enumerate() {
+                let start = (t * chunk).min(pairs);
                 let end = (start + chunk).min(pairs);
                 if start < end {
-                    scope.spawn(move || self.run(band, start..end));
+                    scope.spawn(move |_| self.run(band, start..end));
                 }
             }
-            self.run(first, 0..chunk.min(pairs));
         });
     }
 

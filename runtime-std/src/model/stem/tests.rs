@@ -217,11 +217,15 @@ fn every_kernel_runs_the_whole_stem_as_the_scalar_one() {
     assert!(scale > 0.0, "the test stem is all zero");
     for isa in families() {
         for threads in [1, 2, 3] {
-            let mut stem = Stem::with_isa(Arc::clone(&weights), input, threads, isa)
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            let mut stem = Stem::with_isa(Arc::clone(&weights), input, isa)
                 .expect("stem")
                 .fork();
             let mut got = vec![f32::NAN; len];
-            stem.run(&image, &mut got);
+            stem.run(&image, &mut got, (threads > 1).then_some(&pool));
             let worst = got
                 .iter()
                 .zip(&want)
@@ -246,10 +250,10 @@ fn sizes_the_kernels_cannot_tile_are_refused() {
     for (height, width) in [(32, 40), (30, 64)] {
         let input = GridSize::new(height, width);
         for isa in families().into_iter().filter(|&i| i != Isa::Scalar) {
-            assert!(Stem::with_isa(Arc::clone(&weights), input, 1, isa).is_none());
+            assert!(Stem::with_isa(Arc::clone(&weights), input, isa).is_none());
         }
     }
-    assert!(Stem::with_isa(weights, GridSize::new(32, 40), 1, Isa::Scalar).is_some());
+    assert!(Stem::with_isa(weights, GridSize::new(32, 40), Isa::Scalar).is_some());
 }
 
 #[test]
