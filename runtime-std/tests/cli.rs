@@ -316,6 +316,50 @@ fn compiled_model_matches_as_its_onnx_and_refuses_another_size() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The `stem N` line of a compiled model's header.
+fn stem_section(path: &std::path::Path) -> usize {
+    let bytes = std::fs::read(path).unwrap();
+    let text = String::from_utf8_lossy(&bytes[..bytes.len().min(1024)]).into_owned();
+    text.lines()
+        .find_map(|l| l.strip_prefix("stem "))
+        .unwrap_or_else(|| panic!("no stem line in {text}"))
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn compile_keeps_the_stem_in_the_graph_with_no_native_stem() {
+    let dir = scratch("compile-stem");
+    let [with, without] = [dir.join("with.lfc"), dir.join("without.lfc")];
+    for (out, flags) in [(&with, &[][..]), (&without, &["--no-native-stem"][..])] {
+        let mut argv = vec!["compile", "--size", "160x120", "--model"];
+        let model = model();
+        argv.push(model.to_str().unwrap());
+        argv.extend(["--out", out.to_str().unwrap()]);
+        argv.extend(flags);
+        let (ok, stdout, stderr) = run(&argv);
+        assert!(ok, "{stdout}{stderr}");
+    }
+    assert!(stem_section(&with) > 0);
+    assert_eq!(stem_section(&without), 0);
+    // Both run, to the same matches as the ONNX.
+    let (l, r) = (image("left"), image("right"));
+    for compiled in [&with, &without] {
+        let (ok, stdout, stderr) = run(&[
+            "match",
+            l.to_str().unwrap(),
+            r.to_str().unwrap(),
+            "--model",
+            compiled.to_str().unwrap(),
+            "--top-k",
+            "0",
+        ]);
+        assert!(ok, "{stdout}{stderr}");
+        assert!(stdout.contains("208 matches"), "{stdout}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Mean distance of the image corners under `h` and under `truth`.
 fn corner_error(h: &serde_json::Value, truth: &common::views::Mat3, w: f64, ht: f64) -> f64 {
     let at = |m: &dyn Fn(usize, usize) -> f64, x: f64, y: f64| {

@@ -26,7 +26,9 @@ pub struct CompileArgs {
 /// Compiles `--model` (or the embedded model) and writes it to `--out`.
 pub fn run(args: &CompileArgs) -> Result<(), CliError> {
     let (width, height) = args.size;
-    let config = ModelConfig::for_image(width, height);
+    let config = args
+        .common
+        .with_stem_choice(ModelConfig::for_image(width, height));
     let compiled = Model::compile(&args.common.model_bytes()?, config)?;
     output::write(&args.out, &compiled)?;
     println!(
