@@ -328,12 +328,13 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         );
     }
     println!(
-        "{w}x{h}, {} iterations, {} thread(s){}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
+        "{w}x{h}, {} iterations, {} thread(s){}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
          optimise {:.0} ms | median per image: preprocess {pre:.2} ms, network {net:.2} ms, \
          decode {dec:.2} ms, sampling {samp:.2} ms, extract {total:.2} ms | median per pair: matching {mat:.2} ms",
         args.iters,
         c.threads(),
         if args.int8 { ", int8 matching" } else { "" },
+        if native_stem { ", native stem" } else { "" },
         fa.len(),
         fb.len(),
         mm.len(),

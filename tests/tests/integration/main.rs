@@ -21,5 +21,6 @@ mod integrity;
 mod limits;
 mod matcher_threads;
 mod model;
+mod native_stem;
 mod parity;
 mod vo;

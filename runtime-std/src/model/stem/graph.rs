@@ -134,6 +134,9 @@ pub(crate) fn find(
         }
         tensor = node.output[0].as_str();
     }
+    if outputs.contains(&tensor) {
+        return None;
+    }
     let cut = model.find_outlet_label(tensor)?;
     let layers: [PackedConv; CONVS] = layers.try_into().ok()?;
     Some((StemWeights { norm, layers }, cut))

@@ -1,0 +1,102 @@
+//! The native stem (`Model::native_stem`): used only when the graph's first
+//! two stages are exactly LiftFeat's, and then with tract's outputs.
+// Helpers outside #[test] functions fail the test by panicking, as tests do.
+#![allow(clippy::unwrap_used, clippy::panic)]
+
+use liftfeat::{Model, ModelConfig};
+use liftfeat_core::backend::Backend;
+use liftfeat_core::view::Logits;
+use liftfeat_tests::Fixture;
+use prost::Message;
+use tract_onnx::pb;
+
+/// Largest difference allowed between the stem and tract alone, per output
+/// value (both are within 1e-3 of PyTorch: `parity.rs`).
+const TOLERANCE: f32 = 1e-3;
+
+fn config(f: &Fixture) -> ModelConfig {
+    let p = f.manifest.padded_size;
+    ModelConfig::new(p.height, p.width)
+}
+
+/// Every output value of one inference.
+fn outputs(model: &mut Model, input: &[f32]) -> Vec<f32> {
+    let out = model.infer(input).unwrap();
+    let Logits::F32(logits) = out.logits else {
+        panic!("f32 logits expected")
+    };
+    let mut all = out.descriptors.as_slice().to_vec();
+    all.extend_from_slice(logits.as_slice());
+    for c in 0..3 {
+        all.extend_from_slice(out.normals.channel(c));
+    }
+    all
+}
+
+fn max_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// Whether this CPU has a stem kernel.
+fn kernel_here() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx512f")
+        || std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    return cfg!(target_arch = "aarch64");
+}
+
+#[test]
+fn the_stem_gives_tract_outputs_and_can_be_turned_off() {
+    let f = Fixture::seeded();
+    let input = f.f32("left/input").data;
+    let mut native = Model::from_path(f.model_path(), config(&f)).unwrap();
+    let mut tract = Model::from_path(f.model_path(), config(&f).with_native_stem(false)).unwrap();
+    assert_eq!(native.native_stem(), kernel_here());
+    assert!(!tract.native_stem());
+    let d = max_diff(&outputs(&mut native, &input), &outputs(&mut tract, &input));
+    assert!(d <= TOLERANCE, "stem and tract differ by {d}");
+    // A fork has its own stem buffers and gives the same values.
+    let mut fork = native.fork().unwrap();
+    assert_eq!(fork.native_stem(), native.native_stem());
+    assert_eq!(outputs(&mut fork, &input), outputs(&mut native, &input));
+}
+
+/// The seeded ONNX with `tensor` added as a graph output.
+fn with_output(f: &Fixture, tensor: &str) -> Vec<u8> {
+    let bytes = std::fs::read(f.model_path()).unwrap();
+    let mut model = pb::ModelProto::decode(bytes.as_slice()).unwrap();
+    let graph = model.graph.as_mut().unwrap();
+    assert!(
+        graph
+            .node
+            .iter()
+            .any(|n| n.output.iter().any(|o| o == tensor)),
+        "{tensor} is not in the graph"
+    );
+    graph.output.push(pb::ValueInfoProto {
+        name: tensor.into(),
+        ..Default::default()
+    });
+    model.encode_to_vec()
+}
+
+#[test]
+fn a_stem_tensor_read_outside_the_stem_leaves_the_graph_to_tract() {
+    let f = Fixture::seeded();
+    let input = f.f32("left/input").data;
+    let mut tract = Model::from_path(f.model_path(), config(&f).with_native_stem(false)).unwrap();
+    let want = outputs(&mut tract, &input);
+    // conv1a's ReLU inside the stem, and the stem's own output.
+    for tensor in ["/Relu_output_0", "/MaxPool_1_output_0"] {
+        let mut model = Model::from_bytes(&with_output(&f, tensor), config(&f)).unwrap();
+        assert!(!model.native_stem(), "{tensor} is a graph output");
+        let d = max_diff(&outputs(&mut model, &input), &want);
+        assert!(d <= TOLERANCE, "{tensor}: {d}");
+    }
+}
