@@ -5,9 +5,9 @@
 
 use liftfeat::model::integrity::sha256_hex;
 use liftfeat::{Error, Model, ModelConfig};
-use liftfeat_core::backend::Backend;
-use liftfeat_core::view::Logits;
 use liftfeat_tests::Fixture;
+
+use crate::support::outputs::all_outputs;
 
 fn seeded_config(f: &Fixture) -> ModelConfig {
     let p = f.manifest.padded_size;
@@ -17,20 +17,6 @@ fn seeded_config(f: &Fixture) -> ModelConfig {
 fn compiled_seeded(f: &Fixture) -> Vec<u8> {
     let onnx = std::fs::read(f.model_path()).unwrap();
     Model::compile(&onnx, seeded_config(f)).unwrap()
-}
-
-/// Every output value of one inference, in a fixed order.
-fn outputs(model: &mut Model, input: &[f32]) -> Vec<f32> {
-    let out = model.infer(input).unwrap();
-    let Logits::F32(logits) = out.logits else {
-        panic!("f32 logits expected")
-    };
-    let mut all = out.descriptors.as_slice().to_vec();
-    all.extend_from_slice(logits.as_slice());
-    for c in 0..3 {
-        all.extend_from_slice(out.normals.channel(c));
-    }
-    all
 }
 
 /// Index where the header's empty line ends (the payload starts).
@@ -76,8 +62,8 @@ fn same_outputs_as_the_onnx(native: bool) {
     assert_eq!(from_onnx.native_stem(), from_compiled.native_stem());
     for side in ["left", "right"] {
         let input = f.f32(&format!("{side}/input")).data;
-        let a = outputs(&mut from_onnx, &input);
-        let b = outputs(&mut from_compiled, &input);
+        let a = all_outputs(&mut from_onnx, &input);
+        let b = all_outputs(&mut from_compiled, &input);
         assert_eq!(a.len(), b.len());
         let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
         assert_eq!(differing, 0, "{side}: {differing} values differ");

@@ -4,11 +4,11 @@
 #![allow(clippy::unwrap_used, clippy::panic)]
 
 use liftfeat::{Model, ModelConfig};
-use liftfeat_core::backend::Backend;
-use liftfeat_core::view::Logits;
 use liftfeat_tests::Fixture;
 use prost::Message;
 use tract_onnx::pb;
+
+use crate::support::outputs::all_outputs;
 
 /// Largest difference allowed between the stem and tract alone, per output
 /// value (both are within 1e-3 of PyTorch: `parity.rs`).
@@ -17,20 +17,6 @@ const TOLERANCE: f32 = 1e-3;
 fn config(f: &Fixture) -> ModelConfig {
     let p = f.manifest.padded_size;
     ModelConfig::new(p.height, p.width)
-}
-
-/// Every output value of one inference.
-fn outputs(model: &mut Model, input: &[f32]) -> Vec<f32> {
-    let out = model.infer(input).unwrap();
-    let Logits::F32(logits) = out.logits else {
-        panic!("f32 logits expected")
-    };
-    let mut all = out.descriptors.as_slice().to_vec();
-    all.extend_from_slice(logits.as_slice());
-    for c in 0..3 {
-        all.extend_from_slice(out.normals.channel(c));
-    }
-    all
 }
 
 fn max_diff(a: &[f32], b: &[f32]) -> f32 {
@@ -59,12 +45,18 @@ fn the_stem_gives_tract_outputs_and_can_be_turned_off() {
     let mut tract = Model::from_path(f.model_path(), config(&f).with_native_stem(false)).unwrap();
     assert_eq!(native.native_stem(), kernel_here());
     assert!(!tract.native_stem());
-    let d = max_diff(&outputs(&mut native, &input), &outputs(&mut tract, &input));
+    let d = max_diff(
+        &all_outputs(&mut native, &input),
+        &all_outputs(&mut tract, &input),
+    );
     assert!(d <= TOLERANCE, "stem and tract differ by {d}");
     // A fork has its own stem buffers and gives the same values.
     let mut fork = native.fork().unwrap();
     assert_eq!(fork.native_stem(), native.native_stem());
-    assert_eq!(outputs(&mut fork, &input), outputs(&mut native, &input));
+    assert_eq!(
+        all_outputs(&mut fork, &input),
+        all_outputs(&mut native, &input)
+    );
 }
 
 /// The seeded ONNX with `tensor` added as a graph output.
@@ -91,12 +83,12 @@ fn a_stem_tensor_read_outside_the_stem_leaves_the_graph_to_tract() {
     let f = Fixture::seeded();
     let input = f.f32("left/input").data;
     let mut tract = Model::from_path(f.model_path(), config(&f).with_native_stem(false)).unwrap();
-    let want = outputs(&mut tract, &input);
+    let want = all_outputs(&mut tract, &input);
     // conv1a's ReLU inside the stem, and the stem's own output.
     for tensor in ["/Relu_output_0", "/MaxPool_1_output_0"] {
         let mut model = Model::from_bytes(&with_output(&f, tensor), config(&f)).unwrap();
         assert!(!model.native_stem(), "{tensor} is a graph output");
-        let d = max_diff(&outputs(&mut model, &input), &want);
+        let d = max_diff(&all_outputs(&mut model, &input), &want);
         assert!(d <= TOLERANCE, "{tensor}: {d}");
     }
 }
