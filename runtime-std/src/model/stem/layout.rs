@@ -160,6 +160,41 @@ pub(crate) struct Pass<'a> {
     pub pool: bool,
 }
 
+impl Pass<'_> {
+    /// Calls `f(at, w)` for every input channel and tap of the tile whose
+    /// top-left output is `(2 pair, x0)` in output block `block`: `at`
+    /// points at the input under the tap for that output, `w` at the tap's
+    /// [`BLOCK_STRIDE`] packed weights. The kernels' shared walk.
+    ///
+    /// # Safety
+    /// `self.src` holds `self.sl` with its zero border, and the tile lies
+    /// inside the map.
+    #[inline(always)]
+    pub unsafe fn for_each_tap(
+        &self,
+        block: usize,
+        pair: usize,
+        x0: usize,
+        mut f: impl FnMut(*const f32, *const f32),
+    ) {
+        let stride = self.sl.stride;
+        let y0 = (pair * PAIR) as isize;
+        let w = self.conv.block(block).as_ptr();
+        for i in 0..self.conv.inputs {
+            let base = self.src.add(self.sl.index(i, y0 - 1, x0 as isize - 1));
+            let wi = w.add(i * TAPS * BLOCK_STRIDE);
+            for ky in 0..3 {
+                for kx in 0..3 {
+                    f(
+                        base.add(ky * stride + kx),
+                        wi.add((ky * 3 + kx) * BLOCK_STRIDE),
+                    );
+                }
+            }
+        }
+    }
+}
+
 // SAFETY: the threads of one layer read `src` and write disjoint rows of
 // `dst` (`Stem::run_layer`); the buffers outlive the scoped threads.
 unsafe impl Send for Pass<'_> {}

@@ -27,32 +27,15 @@ mod scalar;
 /// to the constant 0, 1, .. 5: the kernels' accumulator arrays are then
 /// only indexed by constants and stay in registers.
 macro_rules! each_block {
-    ($b:ident => $body:block) => {{
-        const _: () = assert!(super::layout::BLOCK == 6);
-        {
-            let $b: usize = 0;
+    ($b:ident => $body:block) => {
+        each_block!(@ $b, $body, 0 1 2 3 4 5)
+    };
+    (@ $b:ident, $body:block, $($n:literal)+) => {{
+        const _: () = assert!(super::layout::BLOCK == [$($n),+].len());
+        $({
+            let $b: usize = $n;
             $body
-        }
-        {
-            let $b: usize = 1;
-            $body
-        }
-        {
-            let $b: usize = 2;
-            $body
-        }
-        {
-            let $b: usize = 3;
-            $body
-        }
-        {
-            let $b: usize = 4;
-            $body
-        }
-        {
-            let $b: usize = 5;
-            $body
-        }
+        })+
     }};
 }
 

@@ -5,7 +5,7 @@
 use std::arch::aarch64::*;
 use std::ops::Range;
 
-use super::layout::{Pass, BLOCK, BLOCK_STRIDE, PAIR, TAPS};
+use super::layout::{Pass, BLOCK, PAIR};
 
 /// f32 lanes of a NEON vector.
 const LANES: usize = 4;
@@ -20,42 +20,33 @@ const VECTORS: usize = 2;
 /// rows of `job.dst` that `pairs` covers.
 pub(super) unsafe fn conv_neon(job: &Pass<'_>, pairs: Range<usize>) {
     let Pass {
-        src,
         sl,
         conv,
         dst,
         dl,
         pool,
+        ..
     } = *job;
     let stride = sl.stride;
     for pair in pairs {
         let y0 = pair * PAIR;
         for block in 0..conv.outputs / BLOCK {
-            let w = conv.block(block).as_ptr();
             for x0 in (0..sl.width).step_by(LANES * VECTORS) {
                 let mut acc = [[[vdupq_n_f32(0.0); VECTORS]; PAIR]; BLOCK];
-                for i in 0..conv.inputs {
-                    let base = src.add(sl.index(i, y0 as isize - 1, x0 as isize - 1));
-                    let wi = w.add(i * TAPS * BLOCK_STRIDE);
-                    for ky in 0..3 {
-                        for kx in 0..3 {
-                            let wt = wi.add((ky * 3 + kx) * BLOCK_STRIDE);
-                            let at = base.add(ky * stride + kx);
-                            let s = [
-                                [vld1q_f32(at), vld1q_f32(at.add(LANES))],
-                                [vld1q_f32(at.add(stride)), vld1q_f32(at.add(stride + LANES))],
-                            ];
-                            for (b, acc_b) in acc.iter_mut().enumerate() {
-                                let wv = vld1q_dup_f32(wt.add(b));
-                                for (acc_r, s_r) in acc_b.iter_mut().zip(&s) {
-                                    for (a, &sv) in acc_r.iter_mut().zip(s_r) {
-                                        *a = vfmaq_f32(*a, sv, wv);
-                                    }
-                                }
+                job.for_each_tap(block, pair, x0, |at, wt| {
+                    let s = [
+                        [vld1q_f32(at), vld1q_f32(at.add(LANES))],
+                        [vld1q_f32(at.add(stride)), vld1q_f32(at.add(stride + LANES))],
+                    ];
+                    for (b, acc_b) in acc.iter_mut().enumerate() {
+                        let wv = vld1q_dup_f32(wt.add(b));
+                        for (acc_r, s_r) in acc_b.iter_mut().zip(&s) {
+                            for (a, &sv) in acc_r.iter_mut().zip(s_r) {
+                                *a = vfmaq_f32(*a, sv, wv);
                             }
                         }
                     }
-                }
+                });
                 let zero = vdupq_n_f32(0.0);
                 each_block!(b => {
                     let acc_b = &acc[b];

@@ -7,7 +7,7 @@
 use std::arch::x86_64::*;
 use std::ops::Range;
 
-use super::layout::{Pass, BLOCK, BLOCK_STRIDE, PAIR, TAPS};
+use super::layout::{Pass, BLOCK, PAIR};
 
 /// f32 lanes of a 512-bit vector.
 const L512: usize = 16;
@@ -40,33 +40,24 @@ pub(super) unsafe fn conv_avx512(job: &Pass<'_>, pairs: Range<usize>) {
 #[inline]
 #[target_feature(enable = "avx512f")]
 unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0: usize) {
-    let (sl, stride) = (job.sl, job.sl.stride);
+    let stride = job.sl.stride;
     let y0 = pair * PAIR;
-    let w = job.conv.block(block).as_ptr();
     // Flat, index-addressed arrays: LLVM keeps them in registers.
     let mut acc = [_mm512_setzero_ps(); BLOCK * PAIR * 2];
-    for i in 0..job.conv.inputs {
-        let base = job.src.add(sl.index(i, y0 as isize - 1, x0 as isize - 1));
-        let wi = w.add(i * TAPS * BLOCK_STRIDE);
-        for ky in 0..3 {
-            for kx in 0..3 {
-                let wt = wi.add((ky * 3 + kx) * BLOCK_STRIDE);
-                let at = base.add(ky * stride + kx);
-                let mut s = [_mm512_setzero_ps(); PAIR * 2];
-                for r in 0..PAIR {
-                    for v in 0..XV {
-                        s[r * XV + v] = _mm512_loadu_ps(at.add(r * stride + v * L512));
-                    }
-                }
-                for b in 0..BLOCK {
-                    let wv = _mm512_set1_ps(*wt.add(b));
-                    for k in 0..PAIR * XV {
-                        acc[b * PAIR * XV + k] = _mm512_fmadd_ps(s[k], wv, acc[b * PAIR * XV + k]);
-                    }
-                }
+    job.for_each_tap(block, pair, x0, |at, wt| {
+        let mut s = [_mm512_setzero_ps(); PAIR * 2];
+        for r in 0..PAIR {
+            for v in 0..XV {
+                s[r * XV + v] = _mm512_loadu_ps(at.add(r * stride + v * L512));
             }
         }
-    }
+        for b in 0..BLOCK {
+            let wv = _mm512_set1_ps(*wt.add(b));
+            for k in 0..PAIR * XV {
+                acc[b * PAIR * XV + k] = _mm512_fmadd_ps(s[k], wv, acc[b * PAIR * XV + k]);
+            }
+        }
+    });
     let zero = _mm512_setzero_ps();
     let even = _mm512_set_epi32(30, 28, 26, 24, 22, 20, 18, 16, 14, 12, 10, 8, 6, 4, 2, 0);
     let odd = _mm512_set_epi32(31, 29, 27, 25, 23, 21, 19, 17, 15, 13, 11, 9, 7, 5, 3, 1);
@@ -127,27 +118,18 @@ pub(super) unsafe fn conv_avx2(job: &Pass<'_>, pairs: Range<usize>) {
 #[inline]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn tile256(job: &Pass<'_>, block: usize, pair: usize, x0: usize) {
-    let (sl, stride) = (job.sl, job.sl.stride);
+    let stride = job.sl.stride;
     let y0 = pair * PAIR;
-    let w = job.conv.block(block).as_ptr();
     let mut acc = [[_mm256_setzero_ps(); PAIR]; BLOCK];
-    for i in 0..job.conv.inputs {
-        let base = job.src.add(sl.index(i, y0 as isize - 1, x0 as isize - 1));
-        let wi = w.add(i * TAPS * BLOCK_STRIDE);
-        for ky in 0..3 {
-            for kx in 0..3 {
-                let wt = wi.add((ky * 3 + kx) * BLOCK_STRIDE);
-                let at = base.add(ky * stride + kx);
-                let s0 = _mm256_loadu_ps(at);
-                let s1 = _mm256_loadu_ps(at.add(stride));
-                for (b, acc_b) in acc.iter_mut().enumerate() {
-                    let wv = _mm256_broadcast_ss(&*wt.add(b));
-                    acc_b[0] = _mm256_fmadd_ps(s0, wv, acc_b[0]);
-                    acc_b[1] = _mm256_fmadd_ps(s1, wv, acc_b[1]);
-                }
-            }
+    job.for_each_tap(block, pair, x0, |at, wt| {
+        let s0 = _mm256_loadu_ps(at);
+        let s1 = _mm256_loadu_ps(at.add(stride));
+        for (b, acc_b) in acc.iter_mut().enumerate() {
+            let wv = _mm256_broadcast_ss(&*wt.add(b));
+            acc_b[0] = _mm256_fmadd_ps(s0, wv, acc_b[0]);
+            acc_b[1] = _mm256_fmadd_ps(s1, wv, acc_b[1]);
         }
-    }
+    });
     let zero = _mm256_setzero_ps();
     let evens = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
     each_block!(b => {
