@@ -9,6 +9,7 @@
 //! ([`ModelConfig::threads`]).
 
 mod compiled;
+mod conv3x3;
 pub mod integrity;
 mod load;
 mod outputs;

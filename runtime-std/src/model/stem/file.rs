@@ -3,8 +3,9 @@
 //! scale and bias, then each convolution's weights (ONNX order,
 //! `24 x inputs x 3 x 3`) and its 24 biases.
 
+use super::super::conv3x3::{PackedConv, TAPS};
 use super::graph::{InstanceNorm, StemWeights, CONVS, LAYER_INPUTS};
-use super::layout::{PackedConv, CHANNELS, TAPS};
+use super::CHANNELS;
 
 /// Bytes of one f32.
 const F32_BYTES: usize = 4;

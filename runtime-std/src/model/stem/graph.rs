@@ -8,8 +8,9 @@ use tract_onnx::pb;
 use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractResult};
 use tract_onnx::tract_hir::ops::konst::Const;
 
-use super::layout::{Layout, PackedConv, CHANNELS, TAPS};
+use super::super::conv3x3::{Layout, PackedConv, TAPS};
 use super::output_shape;
+use super::CHANNELS;
 use crate::model::INPUT_NAME;
 
 /// ONNX's default InstanceNormalization epsilon.

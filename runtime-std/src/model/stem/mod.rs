@@ -1,6 +1,7 @@
 //! The native stem: the network's input normalisation and its first two
 //! stages (MODEL.md §2: conv1a, conv1b, pool, conv2a, conv2b, pool) run by
-//! our own SIMD kernels, and tract runs the graph from the second pool on.
+//! our own SIMD kernels ([`super::conv3x3`]), and tract runs the graph from
+//! the second pool on.
 //!
 //! These four convolutions have only 24 output channels, at full and half
 //! resolution: the matrix-product form tract gives them keeps its wide row
@@ -20,29 +21,6 @@
 
 mod file;
 mod graph;
-mod layout;
-mod scalar;
-
-/// Runs `$body` once for each output channel of a block, with `$b` bound
-/// to the constant 0, 1, .. 5: the kernels' accumulator arrays are then
-/// only indexed by constants and stay in registers.
-macro_rules! each_block {
-    ($b:ident => $body:block) => {
-        each_block!(@ $b, $body, 0 1 2 3 4 5)
-    };
-    (@ $b:ident, $body:block, $($n:literal)+) => {{
-        const _: () = assert!(super::layout::BLOCK == [$($n),+].len());
-        $({
-            let $b: usize = $n;
-            $body
-        })+
-    }};
-}
-
-#[cfg(target_arch = "aarch64")]
-mod neon;
-#[cfg(target_arch = "x86_64")]
-mod x86;
 
 #[cfg(test)]
 mod tests;
@@ -53,93 +31,18 @@ use std::sync::Arc;
 use liftfeat_core::view::GridSize;
 use rayon::ThreadPool;
 
+use super::conv3x3::{Activation, Isa, Layout, PackedConv, Pass, BORDER, PAIR};
 pub(crate) use file::{from_bytes, to_bytes};
 pub(crate) use graph::{cut, find, StemWeights};
-use layout::{Layout, PackedConv, Pass, BORDER, CHANNELS, PAIR};
 
+/// Channels of every stem layer after the first (MODEL.md §2, stages 1-2).
+pub(crate) const CHANNELS: usize = 24;
 /// Resolution divisor at the stem's output (two 2x2 poolings).
 pub(crate) const OUTPUT_SCALE: usize = 4;
 /// Row pairs of a stage's output per band of its first convolution's map.
 const BAND_PAIRS: usize = 4;
 /// Rows of a band: two per pair and one more on each side.
 const BAND_ROWS: usize = PAIR * BAND_PAIRS + 2;
-
-/// The SIMD kernel family this CPU runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Isa {
-    /// x86-64 with AVX-512F.
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-    /// x86-64 with AVX2 and FMA.
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    /// aarch64 (NEON is part of the base ISA).
-    #[cfg(target_arch = "aarch64")]
-    Neon,
-    /// Plain Rust, slower than tract: only for compiled models, whose graph
-    /// starts after the stem.
-    Scalar,
-}
-
-impl Isa {
-    /// The best kernel family of this CPU, `None` where there is none.
-    pub fn detect() -> Option<Self> {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Some(Self::Avx512);
-            }
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                return Some(Self::Avx2);
-            }
-        }
-        #[cfg(target_arch = "aarch64")]
-        {
-            return Some(Self::Neon);
-        }
-        #[allow(unreachable_code)]
-        None
-    }
-
-    /// Columns one tile covers; every map width must be a multiple of it.
-    fn width_multiple(self) -> usize {
-        match self {
-            #[cfg(target_arch = "x86_64")]
-            Self::Avx512 => 16,
-            #[cfg(target_arch = "x86_64")]
-            Self::Avx2 => 8,
-            #[cfg(target_arch = "aarch64")]
-            Self::Neon => 8,
-            Self::Scalar => 1,
-        }
-    }
-
-    /// Runs the kernel of this family.
-    ///
-    /// # Safety
-    /// As [`scalar::conv`], on raw pointers: `pass.src` holds `pass.sl`
-    /// with its zero border, `pass.dst` holds `pass.dl`, the input width
-    /// suits the family ([`Isa::width_multiple`]), and no other thread
-    /// writes the rows of `pass.dst` that `pairs` covers.
-    unsafe fn conv(self, pass: &Pass<'_>, pairs: Range<usize>) {
-        match self {
-            #[cfg(target_arch = "x86_64")]
-            Self::Avx512 => x86::conv_avx512(pass, pairs),
-            #[cfg(target_arch = "x86_64")]
-            Self::Avx2 => x86::conv_avx2(pass, pairs),
-            #[cfg(target_arch = "aarch64")]
-            Self::Neon => neon::conv_neon(pass, pairs),
-            Self::Scalar => {
-                let src = std::slice::from_raw_parts(pass.src, pass.sl.len());
-                let dst = pass.dst;
-                let write = |at: usize, v: f32| *dst.add(at) = v;
-                scalar::conv(src, pass.sl, pass.conv, pass.dl, pairs, pass.pool, write);
-            }
-        }
-    }
-}
 
 /// The stem with its buffers, for one input size.
 #[derive(Debug)]
@@ -320,6 +223,7 @@ impl Stage<'_> {
                 conv: self.first,
                 dst: band.as_mut_ptr(),
                 dl: &bl,
+                act: Activation::RELU,
                 pool: false,
             };
             let second = Pass {
@@ -328,6 +232,7 @@ impl Stage<'_> {
                 conv: self.second,
                 dst: self.dst,
                 dl: self.dl,
+                act: Activation::RELU,
                 pool: true,
             };
             let end = (p1 + 1).min(pairs);

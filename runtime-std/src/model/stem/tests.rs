@@ -1,151 +1,18 @@
-//! The SIMD kernels against the scalar definition.
+//! The whole stem, banded and threaded, against whole maps made with the
+//! scalar convolution.
 #![allow(unsafe_code)]
 
-use super::layout::{Layout, PackedConv, Pass, CHANNELS, PAIR, TAPS};
-use super::scalar;
 use std::sync::Arc;
 
 use liftfeat_core::view::GridSize;
 
+use super::super::conv3x3::tests::{families, noise, random_conv, TOLERANCE};
+use super::super::conv3x3::{scalar, Activation, Isa, Layout, PAIR};
 use super::graph::{InstanceNorm, StemWeights, LAYER_INPUTS};
-use super::{file, output_shape, Isa, Stem};
-
-/// Largest difference allowed between a kernel and the reference (sums of
-/// up to 216 products of values below 1, in another order).
-const TOLERANCE: f32 = 1e-5;
-
-/// A deterministic value in `[-0.5, 0.5)`.
-fn noise(seed: &mut u32) -> f32 {
-    *seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-    (*seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-}
-
-fn random_conv(inputs: usize, seed: &mut u32) -> PackedConv {
-    let weights: Vec<f32> = (0..CHANNELS * inputs * TAPS).map(|_| noise(seed)).collect();
-    let bias: Vec<f32> = (0..CHANNELS).map(|_| noise(seed)).collect();
-    PackedConv::new(inputs, CHANNELS, &weights, &bias).expect("valid shapes")
-}
-
-/// A padded map with random interior and zero border.
-fn random_map(layout: &Layout, seed: &mut u32) -> Vec<f32> {
-    let mut map = vec![0.0; layout.len()];
-    for c in 0..layout.channels {
-        for y in 0..layout.height {
-            for x in 0..layout.width {
-                map[layout.index(c, y as isize, x as isize)] = noise(seed);
-            }
-        }
-    }
-    map
-}
-
-/// Runs `isa` and the reference on one layer; returns the largest
-/// difference over the interior.
-fn compare(isa: Isa, inputs: usize, height: usize, width: usize, pool: bool) -> f32 {
-    let mut seed = (inputs * 131 + height * 7 + width) as u32;
-    let conv = random_conv(inputs, &mut seed);
-    let sl = Layout::padded(inputs, height, width);
-    let src = random_map(&sl, &mut seed);
-    let (oh, ow) = if pool {
-        (height / 2, width / 2)
-    } else {
-        (height, width)
-    };
-    let dl = Layout::padded(CHANNELS, oh, ow);
-    let mut want = vec![0.0; dl.len()];
-    scalar::conv(&src, &sl, &conv, &dl, 0..height / PAIR, pool, |at, v| {
-        want[at] = v
-    });
-    // Poisoned output: every interior value must be written.
-    let mut got = vec![f32::NAN; dl.len()];
-    let pass = Pass {
-        src: src.as_ptr(),
-        sl: &sl,
-        conv: &conv,
-        dst: got.as_mut_ptr(),
-        dl: &dl,
-        pool,
-    };
-    // SAFETY: both maps match their layouts; one thread.
-    unsafe { isa.conv(&pass, 0..height / PAIR) };
-    let mut worst = 0.0f32;
-    for c in 0..CHANNELS {
-        for y in 0..oh {
-            for x in 0..ow {
-                let at = dl.index(c, y as isize, x as isize);
-                let d = (got[at] - want[at]).abs();
-                worst = if d.is_nan() {
-                    f32::INFINITY
-                } else {
-                    worst.max(d)
-                };
-            }
-        }
-    }
-    worst
-}
-
-/// Every kernel family this CPU has.
-fn families() -> Vec<Isa> {
-    let mut all = vec![Isa::Scalar];
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            all.push(Isa::Avx512);
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            all.push(Isa::Avx2);
-        }
-    }
-    #[cfg(target_arch = "aarch64")]
-    all.push(Isa::Neon);
-    all
-}
-
-#[test]
-fn every_kernel_matches_the_reference() {
-    // Widths 48 and 80 leave a 16-column tail for the AVX-512 tile.
-    let cases = [
-        (1, 4, 32, false),
-        (CHANNELS, 4, 32, true),
-        (CHANNELS, 6, 48, false),
-        (CHANNELS, 4, 80, true),
-        (1, 2, 16, false),
-    ];
-    let isas = families();
-    for isa in &isas {
-        for &(inputs, height, width, pool) in &cases {
-            let d = compare(*isa, inputs, height, width, pool);
-            assert!(
-                d <= TOLERANCE,
-                "{isa:?}, {inputs} -> {CHANNELS}, {height} x {width}, pool {pool}: off by {d}"
-            );
-        }
-    }
-    eprintln!("stem kernels checked: {isas:?}");
-}
-
-#[test]
-fn packing_keeps_every_weight() {
-    let inputs = 2;
-    let weights: Vec<f32> = (0..CHANNELS * inputs * TAPS).map(|v| v as f32).collect();
-    let bias = vec![0.0; CHANNELS];
-    let conv = PackedConv::new(inputs, CHANNELS, &weights, &bias).expect("valid shapes");
-    for o in 0..CHANNELS {
-        for i in 0..inputs {
-            for k in 0..TAPS {
-                let want = weights[(o * inputs + i) * TAPS + k];
-                assert_eq!(conv.weight(o, i, k / 3, k % 3), want);
-            }
-        }
-    }
-    assert!(PackedConv::new(inputs, CHANNELS - 1, &weights, &bias).is_none());
-    assert!(PackedConv::new(inputs, CHANNELS, &weights[1..], &bias).is_none());
-}
+use super::{file, output_shape, Stem, CHANNELS};
 
 fn random_weights(seed: &mut u32) -> StemWeights {
-    let layers = LAYER_INPUTS.map(|inputs| random_conv(inputs, seed));
+    let layers = LAYER_INPUTS.map(|inputs| random_conv(inputs, CHANNELS, seed));
     StemWeights {
         norm: InstanceNorm::new(1e-5, 1.25, -0.5),
         layers,
@@ -176,6 +43,7 @@ fn whole_maps(weights: &StemWeights, input: GridSize, image: &[f32]) -> Vec<f32>
             conv,
             &maps[k + 1],
             0..pairs,
+            Activation::RELU,
             pool,
             |at, v| dst[at] = v,
         );

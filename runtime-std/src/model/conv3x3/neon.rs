@@ -1,4 +1,4 @@
-//! The NEON tile of the stem convolution (every aarch64 CPU has NEON): two
+//! The NEON tile of the 3x3 convolution (every aarch64 CPU has NEON): two
 //! output rows by [`super::layout::BLOCK`] channels by eight columns.
 #![allow(unsafe_code)]
 
@@ -24,13 +24,14 @@ pub(super) unsafe fn conv_neon(job: &Pass<'_>, pairs: Range<usize>) {
         conv,
         dst,
         dl,
+        act,
         pool,
         ..
     } = *job;
     let stride = sl.stride;
     for pair in pairs {
         let y0 = pair * PAIR;
-        for block in 0..conv.outputs / BLOCK {
+        for block in 0..conv.blocks() {
             for x0 in (0..sl.width).step_by(LANES * VECTORS) {
                 let mut acc = [[[vdupq_n_f32(0.0); VECTORS]; PAIR]; BLOCK];
                 job.for_each_tap(block, pair, x0, |at, wt| {
@@ -47,23 +48,27 @@ pub(super) unsafe fn conv_neon(job: &Pass<'_>, pairs: Range<usize>) {
                         }
                     }
                 });
-                let zero = vdupq_n_f32(0.0);
+                let slope = vdupq_n_f32(act.slope);
+                let act = |v: float32x4_t| vmaxq_f32(v, vmulq_f32(v, slope));
                 each_block!(b => {
                     let acc_b = &acc[b];
                     let o = block * BLOCK + b;
-                    let bias = vdupq_n_f32(conv.bias[o]);
-                    if pool {
+                    if o >= conv.outputs {
+                        // A padding lane of the last block.
+                    } else if pool {
+                        let bias = vdupq_n_f32(conv.bias[o]);
                         let m0 = vmaxq_f32(acc_b[0][0], acc_b[1][0]);
                         let m1 = vmaxq_f32(acc_b[0][1], acc_b[1][1]);
                         let m = vpmaxq_f32(m0, m1);
-                        let v = vmaxq_f32(vaddq_f32(m, bias), zero);
+                        let v = act(vaddq_f32(m, bias));
                         vst1q_f32(dst.add(dl.index(o, pair as isize, (x0 / 2) as isize)), v);
                     } else {
+                        let bias = vdupq_n_f32(conv.bias[o]);
                         for (r, acc_r) in acc_b.iter().enumerate() {
                             for (v, &a) in acc_r.iter().enumerate() {
                                 let y = (y0 + r) as isize;
                                 let out = dst.add(dl.index(o, y, (x0 + v * LANES) as isize));
-                                vst1q_f32(out, vmaxq_f32(vaddq_f32(a, bias), zero));
+                                vst1q_f32(out, act(vaddq_f32(a, bias)));
                             }
                         }
                     }

@@ -1,30 +1,32 @@
-//! The stem's convolution in plain Rust: the definition the SIMD kernels
-//! are tested against, and the kernel of compiled models on CPUs that have
-//! no SIMD kernel.
+//! The 3x3 convolution in plain Rust: the definition the SIMD kernels are
+//! tested against, and the kernel of compiled models on CPUs that have no
+//! SIMD kernel.
 
 use std::ops::Range;
 
-use super::layout::{Layout, PackedConv, PAIR};
+use super::layout::{Activation, Layout, PackedConv, PAIR};
 
 /// Side of the 2x2 pooling window.
 const POOL: usize = 2;
 
-/// `max(conv3x3(src) + bias, 0)` for the row pairs `pairs` of the
+/// `act(conv3x3(src) + bias)` for the row pairs `pairs` of the
 /// convolution output, max-pooled 2x2 when `pool` (one output row per
 /// pair), else two rows per pair. Each value goes to `write(index, value)`,
 /// `index` in `dl`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn conv(
     src: &[f32],
     sl: &Layout,
     conv: &PackedConv,
     dl: &Layout,
     pairs: Range<usize>,
+    act: Activation,
     pool: bool,
     mut write: impl FnMut(usize, f32),
 ) {
     for pair in pairs {
         for o in 0..conv.outputs {
-            let at = |y: usize, x: usize| relu(tap_sum(src, sl, conv, o, y, x) + conv.bias[o]);
+            let at = |y: usize, x: usize| act.apply(tap_sum(src, sl, conv, o, y, x) + conv.bias[o]);
             if pool {
                 for x in 0..sl.width / POOL {
                     let mut best = f32::NEG_INFINITY;
@@ -42,10 +44,6 @@ pub(crate) fn conv(
             }
         }
     }
-}
-
-fn relu(v: f32) -> f32 {
-    v.max(0.0)
 }
 
 /// The 3x3 sum of output channel `o` at `(y, x)`, reading the zero border.

@@ -1,9 +1,7 @@
 //! Channel-planar feature maps with an optional zero border, and the packed
-//! 3x3 weights the stem kernels read.
+//! 3x3 weights the kernels read.
 #![allow(unsafe_code)]
 
-/// Channels of every stem layer after the first (MODEL.md §2, stages 1-2).
-pub(crate) const CHANNELS: usize = 24;
 /// Output channels a kernel tile computes at once.
 pub(crate) const BLOCK: usize = 6;
 /// Packed weights per tap and block: [`BLOCK`] values padded to two
@@ -88,12 +86,14 @@ impl Layout {
 
 /// The weights and biases of one 3x3 convolution (stride 1, padding 1),
 /// packed by blocks of [`BLOCK`] output channels as
-/// `[block][input channel][tap][BLOCK_STRIDE]`.
+/// `[block][input channel][tap][BLOCK_STRIDE]`. The last block is padded
+/// with zero weights when the output count is not a multiple of [`BLOCK`];
+/// the kernels compute its padding lanes and do not store them.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct PackedConv {
     /// Input channels.
     pub inputs: usize,
-    /// Output channels (a multiple of [`BLOCK`]).
+    /// Output channels.
     pub outputs: usize,
     /// Packed weights.
     pub weights: Vec<f32>,
@@ -103,15 +103,16 @@ pub(crate) struct PackedConv {
 
 impl PackedConv {
     /// Packs ONNX-ordered weights (`outputs x inputs x 3 x 3`). `None` when
-    /// the lengths disagree or `outputs` is not a multiple of [`BLOCK`].
+    /// the lengths disagree or a count is zero.
     pub fn new(inputs: usize, outputs: usize, weights: &[f32], bias: &[f32]) -> Option<Self> {
-        if !outputs.is_multiple_of(BLOCK)
+        if inputs == 0
+            || outputs == 0
             || weights.len() != outputs * inputs * TAPS
             || bias.len() != outputs
         {
             return None;
         }
-        let blocks = outputs / BLOCK;
+        let blocks = outputs.div_ceil(BLOCK);
         let mut packed = vec![0.0; blocks * inputs * TAPS * BLOCK_STRIDE];
         for (o, kernel) in weights.chunks_exact(inputs * TAPS).enumerate() {
             let (block, lane) = (o / BLOCK, o % BLOCK);
@@ -125,6 +126,12 @@ impl PackedConv {
             weights: packed,
             bias: bias.to_vec(),
         })
+    }
+
+    /// Blocks of [`BLOCK`] output channels, the last one maybe partial.
+    #[inline]
+    pub fn blocks(&self) -> usize {
+        self.outputs.div_ceil(BLOCK)
     }
 
     /// The packed weights of output block `block`.
@@ -152,12 +159,39 @@ pub(crate) struct Pass<'a> {
     pub sl: &'a Layout,
     /// The convolution.
     pub conv: &'a PackedConv,
-    /// Output map, laid out as `dl`.
+    /// Output map, laid out as `dl`. Output channel `o` goes to channel
+    /// `o` of `dl`: to write into later channels of a map (a
+    /// concatenation), point `dst` that many planes further.
     pub dst: *mut f32,
     /// Layout of `dst`.
     pub dl: &'a Layout,
-    /// Max-pool 2x2 after the ReLU.
+    /// The activation.
+    pub act: Activation,
+    /// Max-pool 2x2 after the activation.
     pub pool: bool,
+}
+
+/// The activation after a convolution's bias: `max(v, slope v)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Activation {
+    /// Slope below zero, in `[0, 1]`: 0 is a ReLU, 0.1 LiftFeat's LeakyReLU.
+    pub slope: f32,
+}
+
+impl Activation {
+    /// `max(v, 0)`.
+    pub const RELU: Self = Self { slope: 0.0 };
+
+    /// A LeakyReLU; `None` outside `[0, 1]`, where `max(v, slope v)` is not one.
+    pub fn leaky(slope: f32) -> Option<Self> {
+        (0.0..=1.0).contains(&slope).then_some(Self { slope })
+    }
+
+    /// The activation of `v`.
+    #[inline]
+    pub fn apply(self, v: f32) -> f32 {
+        v.max(self.slope * v)
+    }
 }
 
 impl Pass<'_> {
@@ -196,6 +230,6 @@ impl Pass<'_> {
 }
 
 // SAFETY: the threads of one layer read `src` and write disjoint rows of
-// `dst` (`Stem::run_layer`); the buffers outlive the scoped threads.
+// `dst`; the buffers outlive the scoped threads.
 unsafe impl Send for Pass<'_> {}
 unsafe impl Sync for Pass<'_> {}

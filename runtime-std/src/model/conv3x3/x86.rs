@@ -1,7 +1,8 @@
-//! AVX-512 and AVX2 tiles of the stem convolution. A tile is two output
+//! AVX-512 and AVX2 tiles of the 3x3 convolution. A tile is two output
 //! rows by [`super::layout::BLOCK`] channels by one or two vectors of
-//! columns, held in registers over every input channel and tap; the ReLU,
-//! and the 2x2 max pool where asked, are applied before the store.
+//! columns, held in registers over every input channel and tap; the
+//! activation, and the 2x2 max pool where asked, are applied before the
+//! store.
 #![allow(unsafe_code)]
 
 use std::arch::x86_64::*;
@@ -24,7 +25,7 @@ const L256: usize = 8;
 pub(super) unsafe fn conv_avx512(job: &Pass<'_>, pairs: Range<usize>) {
     let wide = 2 * L512;
     for pair in pairs {
-        for block in 0..job.conv.outputs / BLOCK {
+        for block in 0..job.conv.blocks() {
             let mut x = 0;
             while x + wide <= job.sl.width {
                 tile512::<2>(job, block, pair, x);
@@ -58,7 +59,8 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
             }
         }
     });
-    let zero = _mm512_setzero_ps();
+    let slope = _mm512_set1_ps(job.act.slope);
+    let act = |v: __m512| _mm512_max_ps(v, _mm512_mul_ps(v, slope));
     let even = _mm512_set_epi32(30, 28, 26, 24, 22, 20, 18, 16, 14, 12, 10, 8, 6, 4, 2, 0);
     let odd = _mm512_set_epi32(31, 29, 27, 25, 23, 21, 19, 17, 15, 13, 11, 9, 7, 5, 3, 1);
     // Constant indices only: a loop over the blocks here would make LLVM
@@ -66,8 +68,10 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
     each_block!(b => {
         let acc_b = |r: usize, v: usize| acc[(b * PAIR + r) * XV + v];
         let o = block * BLOCK + b;
-        let bias = _mm512_set1_ps(job.conv.bias[o]);
-        if job.pool {
+        if o >= job.conv.outputs {
+            // A padding lane of the last block.
+        } else if job.pool {
+            let bias = _mm512_set1_ps(job.conv.bias[o]);
             let m0 = _mm512_max_ps(acc_b(0, 0), acc_b(1, 0));
             let m1 = if XV == 2 {
                 _mm512_max_ps(acc_b(0, XV - 1), acc_b(1, XV - 1))
@@ -78,7 +82,7 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
                 _mm512_permutex2var_ps(m0, even, m1),
                 _mm512_permutex2var_ps(m0, odd, m1),
             );
-            let v = _mm512_max_ps(_mm512_add_ps(m, bias), zero);
+            let v = act(_mm512_add_ps(m, bias));
             let out = job
                 .dst
                 .add(job.dl.index(o, pair as isize, (x0 / 2) as isize));
@@ -88,11 +92,12 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
                 _mm256_storeu_ps(out, _mm512_castps512_ps256(v));
             }
         } else {
+            let bias = _mm512_set1_ps(job.conv.bias[o]);
             for r in 0..PAIR {
                 for v in 0..XV {
                     let y = (y0 + r) as isize;
                     let out = job.dst.add(job.dl.index(o, y, (x0 + v * L512) as isize));
-                    _mm512_storeu_ps(out, _mm512_max_ps(_mm512_add_ps(acc_b(r, v), bias), zero));
+                    _mm512_storeu_ps(out, act(_mm512_add_ps(acc_b(r, v), bias)));
                 }
             }
         }
@@ -107,7 +112,7 @@ unsafe fn tile512<const XV: usize>(job: &Pass<'_>, block: usize, pair: usize, x0
 #[target_feature(enable = "avx2,fma")]
 pub(super) unsafe fn conv_avx2(job: &Pass<'_>, pairs: Range<usize>) {
     for pair in pairs {
-        for block in 0..job.conv.outputs / BLOCK {
+        for block in 0..job.conv.blocks() {
             for x in (0..job.sl.width).step_by(L256) {
                 tile256(job, block, pair, x);
             }
@@ -130,26 +135,30 @@ unsafe fn tile256(job: &Pass<'_>, block: usize, pair: usize, x0: usize) {
             acc_b[1] = _mm256_fmadd_ps(s1, wv, acc_b[1]);
         }
     });
-    let zero = _mm256_setzero_ps();
+    let slope = _mm256_set1_ps(job.act.slope);
+    let act = |v: __m256| _mm256_max_ps(v, _mm256_mul_ps(v, slope));
     let evens = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
     each_block!(b => {
         let acc_b = &acc[b];
         let o = block * BLOCK + b;
-        let bias = _mm256_set1_ps(job.conv.bias[o]);
-        if job.pool {
+        if o >= job.conv.outputs {
+            // A padding lane of the last block.
+        } else if job.pool {
+            let bias = _mm256_set1_ps(job.conv.bias[o]);
             let m = _mm256_max_ps(acc_b[0], acc_b[1]);
             // Swap neighbours, keep each pair's maximum, gather the evens.
             let m = _mm256_max_ps(m, _mm256_permute_ps::<0b10_11_00_01>(m));
             let m = _mm256_permutevar8x32_ps(m, evens);
-            let v = _mm256_max_ps(_mm256_add_ps(m, bias), zero);
+            let v = act(_mm256_add_ps(m, bias));
             let out = job
                 .dst
                 .add(job.dl.index(o, pair as isize, (x0 / 2) as isize));
             _mm_storeu_ps(out, _mm256_castps256_ps128(v));
         } else {
+            let bias = _mm256_set1_ps(job.conv.bias[o]);
             for (r, &a) in acc_b.iter().enumerate() {
                 let out = job.dst.add(job.dl.index(o, (y0 + r) as isize, x0 as isize));
-                _mm256_storeu_ps(out, _mm256_max_ps(_mm256_add_ps(a, bias), zero));
+                _mm256_storeu_ps(out, act(_mm256_add_ps(a, bias)));
             }
         }
     });

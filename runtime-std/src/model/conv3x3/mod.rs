@@ -1,0 +1,161 @@
+//! liftfeat's own 3x3 convolution (stride 1, padding 1) for the layers
+//! that tract's matrix tiles run poorly: few output channels over large
+//! maps (the stem, [`super::stem`], and the normal head,
+//! [`super::normal_head`]). A tile holds two rows by six channels by 8-32
+//! columns in registers over every input channel and tap, and applies the
+//! bias, the activation and an optional 2x2 max pool before its store. The
+//! maps keep a zero border ([`Layout::padded`]), so no padding pass is
+//! needed.
+//!
+//! Kernel families: AVX-512F and AVX2 + FMA on x86-64 (chosen at run
+//! time), NEON on aarch64, and plain Rust ([`scalar`]), the definition the
+//! others are tested against.
+#![allow(unsafe_code)]
+
+/// Runs `$body` once for each output channel of a block, with `$b` bound
+/// to the constant 0, 1, .. 5: the kernels' accumulator arrays are then
+/// only indexed by constants and stay in registers.
+macro_rules! each_block {
+    ($b:ident => $body:block) => {
+        each_block!(@ $b, $body, 0 1 2 3 4 5)
+    };
+    (@ $b:ident, $body:block, $($n:literal)+) => {{
+        const _: () = assert!(super::layout::BLOCK == [$($n),+].len());
+        $({
+            let $b: usize = $n;
+            $body
+        })+
+    }};
+}
+
+pub(crate) mod layout;
+pub(crate) mod scalar;
+
+#[cfg(target_arch = "aarch64")]
+mod neon;
+#[cfg(target_arch = "x86_64")]
+mod x86;
+
+#[cfg(test)]
+pub(crate) mod tests;
+
+use std::ops::Range;
+
+use rayon::ThreadPool;
+
+pub(crate) use layout::{Activation, Layout, PackedConv, Pass, BORDER, PAIR, TAPS};
+
+/// The SIMD kernel family this CPU runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Isa {
+    /// x86-64 with AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+    /// x86-64 with AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    /// aarch64 (NEON is part of the base ISA).
+    #[cfg(target_arch = "aarch64")]
+    Neon,
+    /// Plain Rust, slower than tract: only for compiled models, whose graph
+    /// starts after the stem.
+    Scalar,
+}
+
+impl Isa {
+    /// The best kernel family of this CPU, `None` where there is none.
+    pub fn detect() -> Option<Self> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Some(Self::Avx512);
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Some(Self::Avx2);
+            }
+        }
+        #[cfg(target_arch = "aarch64")]
+        {
+            return Some(Self::Neon);
+        }
+        #[allow(unreachable_code)]
+        None
+    }
+
+    /// Columns one tile covers; every map width must be a multiple of it.
+    pub fn width_multiple(self) -> usize {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx512 => 16,
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx2 => 8,
+            #[cfg(target_arch = "aarch64")]
+            Self::Neon => 8,
+            Self::Scalar => 1,
+        }
+    }
+
+    /// This family, or a narrower one of the same CPU, for maps `width`
+    /// wide; `None` if none of them tiles it (AVX-512 CPUs have AVX2 + FMA).
+    pub fn for_width(self, width: usize) -> Option<Self> {
+        if width.is_multiple_of(self.width_multiple()) {
+            return Some(self);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if self == Self::Avx512 {
+            return Self::Avx2.for_width(width);
+        }
+        None
+    }
+
+    /// Runs the kernel of this family.
+    ///
+    /// # Safety
+    /// As [`scalar::conv`], on raw pointers: `pass.src` holds `pass.sl`
+    /// with its zero border, `pass.dst` holds `pass.dl`, the input width
+    /// suits the family ([`Isa::width_multiple`]), and no other thread
+    /// writes the rows of `pass.dst` that `pairs` covers.
+    pub unsafe fn conv(self, pass: &Pass<'_>, pairs: Range<usize>) {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx512 => x86::conv_avx512(pass, pairs),
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx2 => x86::conv_avx2(pass, pairs),
+            #[cfg(target_arch = "aarch64")]
+            Self::Neon => neon::conv_neon(pass, pairs),
+            Self::Scalar => {
+                let src = std::slice::from_raw_parts(pass.src, pass.sl.len());
+                let dst = pass.dst;
+                let write = |at: usize, v: f32| *dst.add(at) = v;
+                let Pass {
+                    sl,
+                    conv,
+                    dl,
+                    act,
+                    pool,
+                    ..
+                } = *pass;
+                scalar::conv(src, sl, conv, dl, pairs, act, pool, write);
+            }
+        }
+    }
+}
+
+/// Calls `f` on contiguous runs of `0..count` split over the workers of
+/// `pool`, or once on the calling thread without one.
+pub(crate) fn split_rows(count: usize, pool: Option<&ThreadPool>, f: impl Fn(Range<usize>) + Sync) {
+    let workers = pool.map_or(1, |p| p.current_num_threads().max(1));
+    let Some(pool) = pool.filter(|_| workers > 1 && count > 1) else {
+        f(0..count);
+        return;
+    };
+    let chunk = count.div_ceil(workers.min(count));
+    pool.scope(|scope| {
+        for start in (0..count).step_by(chunk) {
+            let f = &f;
+            scope.spawn(move |_| f(start..(start + chunk).min(count)));
+        }
+    });
+}
