@@ -10,8 +10,10 @@
 
 mod compiled;
 mod conv3x3;
+mod graph_const;
 pub mod integrity;
 mod load;
+mod normal_head;
 mod outputs;
 mod proto_check;
 mod stem;

@@ -6,9 +6,9 @@ use std::collections::HashMap;
 use liftfeat_core::view::GridSize;
 use tract_onnx::pb;
 use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractResult};
-use tract_onnx::tract_hir::ops::konst::Const;
 
 use super::super::conv3x3::{Layout, PackedConv, TAPS};
+use super::super::graph_const::constant;
 use super::output_shape;
 use super::CHANNELS;
 use crate::model::INPUT_NAME;
@@ -221,25 +221,4 @@ fn max_pool(node: &pb::NodeProto) -> Option<()> {
         .iter()
         .any(|a| a.name == "strides" && a.ints == [POOL, POOL]);
     (attributes_ok && sized && strided).then_some(())
-}
-
-/// The f32 values of constant tensor `name` (an initializer or a
-/// `Constant` node's output) if it has `shape`.
-fn constant(model: &InferenceModel, name: &str, shape: &[usize]) -> Option<Vec<f32>> {
-    let outlet = model.find_outlet_label(name).or_else(|| {
-        model
-            .node_id_by_name(name)
-            .ok()
-            .map(|id| OutletId::new(id, 0))
-    })?;
-    let value = model.node(outlet.node).op_as::<Const>()?.val();
-    if value.datum_type() != f32::datum_type() || value.shape() != shape {
-        return None;
-    }
-    value
-        .try_as_plain_ram()
-        .ok()?
-        .as_slice::<f32>()
-        .ok()
-        .map(<[f32]>::to_vec)
 }

@@ -1,0 +1,448 @@
+//! Finding the normal head in an ONNX graph, reading its weights, and
+//! splitting the graph around it.
+//!
+//! The head is recognised by its exported form, not by a pattern per
+//! operator: its nodes are those under the `/depth_head/` scope that the
+//! exporter gives them, and a digest of everything they compute with
+//! except the convolution weights (operators, attributes, wiring, every
+//! other constant; [`fingerprint`]) must equal the digest of the form that
+//! `tools/liftfeat/export.py` writes ([`EXPORTED_FORM`]). Any other form,
+//! an int8 graph for one, is left to tract.
+
+use std::collections::{HashMap, HashSet};
+
+use liftfeat_core::view::GridSize;
+use liftfeat_core::{CELL, NORMAL_CHANNELS};
+use sha2::{Digest, Sha256};
+use tract_onnx::pb;
+use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractResult};
+
+use super::super::conv3x3::{Activation, PackedConv, TAPS};
+use super::super::graph_const::{constant, constant_of_any_shape};
+use super::super::NORMALS_NAME;
+
+/// Scope of the head's nodes in the exported graph.
+const SCOPE: &str = "/depth_head/";
+/// SHA-256 of [`fingerprint`] for the exporter's form of the head
+/// (`tools/liftfeat/export_direct.py`). When the exporter changes the
+/// head, `normal_head::tests::the_default_model_has_the_exported_head`
+/// prints the new digest.
+pub(crate) const EXPORTED_FORM: &str =
+    "180e595f5084c077da304bde85884ecb56756e590a3b40519d37c074ec729552";
+
+/// Side of the head's convolution kernels.
+const KERNEL: usize = 3;
+/// Convolutions of the exported form, in graph order: upsampleDa,
+/// convDepa, upsampleDb, convDepb as one node each, then the
+/// full-resolution step as sums of narrow convolutions
+/// (`export_direct.py`): each half of upsampleDc over three input chunks,
+/// and convDepc over five.
+const PLAIN_CONVS: usize = 4;
+/// Chunks of each of upsampleDc's two halves, and of convDepc.
+const DC_HALF_CHUNKS: usize = 3;
+const DC_HALVES: usize = 2;
+const DEPC_CHUNKS: usize = 5;
+/// Every convolution node of the exported form.
+const CONV_NODES: usize = PLAIN_CONVS + DC_HALVES * DC_HALF_CHUNKS + DEPC_CHUNKS;
+
+/// Convolutions of the head, batch norms folded in.
+pub(crate) const LAYERS: usize = 6;
+
+/// Everything the head computes with.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct HeadWeights {
+    /// upsampleDa, convDepa, upsampleDb, convDepb, upsampleDc, convDepc
+    /// (MODEL.md §3), each followed by the LeakyReLU.
+    pub layers: [PackedConv; LAYERS],
+    /// The LeakyReLU.
+    pub act: Activation,
+    /// Smallest norm the normals are divided by.
+    pub epsilon: f32,
+}
+
+impl HeadWeights {
+    /// Channels of the head's input (the fused 1/8 feature map).
+    pub fn input_channels(&self) -> usize {
+        self.layers[0].inputs
+    }
+}
+
+/// Where the head sits in tract's graph.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct HeadCut {
+    /// The head's input tensor.
+    pub input: OutletId,
+    /// Its output, the `normals` graph output.
+    pub output: OutletId,
+}
+
+/// The head's nodes: those under [`SCOPE`], in graph order.
+struct Region<'a> {
+    nodes: Vec<&'a pb::NodeProto>,
+    /// The one tensor from outside the region that is not a constant.
+    input: &'a str,
+}
+
+/// The head's weights and place, if the graph has the exported head and
+/// nothing outside it reads its inner tensors; `None` otherwise.
+pub(crate) fn find(
+    proto: &pb::ModelProto,
+    model: &InferenceModel,
+) -> Option<(HeadWeights, HeadCut)> {
+    let graph = proto.graph.as_ref()?;
+    let region = region(graph)?;
+    if hex(&fingerprint(graph, &region)) != EXPORTED_FORM {
+        return None;
+    }
+    let weights = weights(&region, model)?;
+    let cut = HeadCut {
+        input: model.find_outlet_label(region.input)?,
+        output: model.find_outlet_label(NORMALS_NAME)?,
+    };
+    Some((weights, cut))
+}
+
+/// The head's nodes and input, if they form a closed region that makes
+/// `normals` from a single tensor.
+fn region(graph: &pb::GraphProto) -> Option<Region<'_>> {
+    let nodes: Vec<&pb::NodeProto> = graph
+        .node
+        .iter()
+        .filter(|n| n.name.starts_with(SCOPE))
+        .collect();
+    let made: HashSet<&str> = nodes
+        .iter()
+        .flat_map(|n| n.output.iter().map(String::as_str))
+        .collect();
+    if !made.contains(NORMALS_NAME) || !graph.output.iter().any(|o| o.name == NORMALS_NAME) {
+        return None;
+    }
+    let constants = constants(graph);
+    let mut outside: HashSet<&str> = HashSet::new();
+    for node in &nodes {
+        for input in node.input.iter().filter(|i| !i.is_empty()) {
+            if !made.contains(input.as_str()) && !constants.contains_key(input.as_str()) {
+                outside.insert(input);
+            }
+        }
+    }
+    let input = match outside.into_iter().collect::<Vec<_>>()[..] {
+        [one] => one,
+        _ => return None,
+    };
+    // Nothing else reads the head's inner tensors.
+    let leaks = graph
+        .node
+        .iter()
+        .filter(|n| !n.name.starts_with(SCOPE))
+        .flat_map(|n| n.input.iter())
+        .chain(graph.output.iter().map(|o| &o.name))
+        .any(|t| made.contains(t.as_str()) && t != NORMALS_NAME);
+    (!leaks).then_some(Region { nodes, input })
+}
+
+/// A constant tensor of the graph: an initializer, or a `Constant` node.
+enum Constant<'a> {
+    Initializer(&'a pb::TensorProto),
+    Node(&'a pb::NodeProto),
+}
+
+/// The graph's constant tensors by name.
+fn constants(graph: &pb::GraphProto) -> HashMap<&str, Constant<'_>> {
+    let initializers = graph
+        .initializer
+        .iter()
+        .map(|t| (t.name.as_str(), Constant::Initializer(t)));
+    let nodes = graph
+        .node
+        .iter()
+        .filter(|n| n.op_type == "Constant" && n.input.is_empty() && n.output.len() == 1)
+        .map(|n| (n.output[0].as_str(), Constant::Node(n)));
+    initializers.chain(nodes).collect()
+}
+
+/// A digest of what the region computes with, apart from the values of its
+/// convolution weights and biases: each node's operator, attributes and
+/// inputs (the head's input, another node's output by position, or a
+/// constant: its value, or only its shape for convolution weights).
+fn fingerprint(graph: &pb::GraphProto, region: &Region<'_>) -> Vec<u8> {
+    let constants = constants(graph);
+    let mut position: HashMap<&str, (usize, usize)> = HashMap::new();
+    for (n, node) in region.nodes.iter().enumerate() {
+        for (slot, out) in node.output.iter().enumerate() {
+            position.insert(out, (n, slot));
+        }
+    }
+    let mut digest = Sha256::new();
+    let mut put = |bytes: &[u8]| {
+        digest.update((bytes.len() as u64).to_le_bytes());
+        digest.update(bytes);
+    };
+    for node in &region.nodes {
+        put(node.op_type.as_bytes());
+        put(node.domain.as_bytes());
+        let mut attributes: Vec<&pb::AttributeProto> = node.attribute.iter().collect();
+        attributes.sort_by(|a, b| a.name.cmp(&b.name));
+        for a in attributes {
+            put(&attribute_bytes(a));
+        }
+        for (k, input) in node.input.iter().enumerate() {
+            // A Conv node's weights and bias (an initializer each).
+            let weight = node.op_type == "Conv" && k > 0;
+            let what = if input.is_empty() {
+                b"none".to_vec()
+            } else if input == region.input {
+                b"input".to_vec()
+            } else if let Some((n, slot)) = position.get(input.as_str()) {
+                format!("node {n} {slot}").into_bytes()
+            } else if let Some(c) = constants.get(input.as_str()) {
+                match c {
+                    Constant::Initializer(t) => tensor_bytes(t, !weight),
+                    Constant::Node(n) => n.attribute.iter().flat_map(attribute_bytes).collect(),
+                }
+            } else {
+                b"unknown".to_vec()
+            };
+            put(&what);
+        }
+        put(&(node.output.len() as u64).to_le_bytes());
+    }
+    digest.finalize().to_vec()
+}
+
+/// The bytes of an attribute, tensors included.
+fn attribute_bytes(a: &pb::AttributeProto) -> Vec<u8> {
+    let mut out = format!("{} {} {} {} ", a.name, a.r#type, a.f.to_bits(), a.i).into_bytes();
+    out.extend_from_slice(&a.s);
+    for v in &a.ints {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    for v in &a.floats {
+        out.extend_from_slice(&v.to_bits().to_le_bytes());
+    }
+    if let Some(t) = &a.t {
+        out.extend(tensor_bytes(t, true));
+    }
+    for t in &a.tensors {
+        out.extend(tensor_bytes(t, true));
+    }
+    out
+}
+
+/// A tensor's type and shape, and its values when `values`.
+fn tensor_bytes(t: &pb::TensorProto, values: bool) -> Vec<u8> {
+    let mut out = format!("tensor {} {:?} ", t.data_type, t.dims).into_bytes();
+    if values {
+        out.extend_from_slice(&t.raw_data);
+        for v in &t.float_data {
+            out.extend_from_slice(&v.to_bits().to_le_bytes());
+        }
+        for v in &t.int64_data {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in &t.int32_data {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in &t.double_data {
+            out.extend_from_slice(&v.to_bits().to_le_bytes());
+        }
+    }
+    out
+}
+
+/// Lower-case hex of `bytes`.
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// One convolution node's weights (`outputs x inputs x 3 x 3`) and bias.
+struct NodeConv {
+    outputs: usize,
+    inputs: usize,
+    weights: Vec<f32>,
+    bias: Option<Vec<f32>>,
+}
+
+/// The weights of a region whose fingerprint is the exported form's.
+fn weights(region: &Region<'_>, model: &InferenceModel) -> Option<HeadWeights> {
+    let convs: Vec<NodeConv> = region
+        .nodes
+        .iter()
+        .filter(|n| n.op_type == "Conv")
+        .map(|n| node_conv(n, model))
+        .collect::<Option<_>>()?;
+    if convs.len() != CONV_NODES {
+        return None;
+    }
+    let (plain, rest) = convs.split_at(PLAIN_CONVS);
+    let (dc, depc) = rest.split_at(DC_HALVES * DC_HALF_CHUNKS);
+    let mut layers: Vec<PackedConv> = plain
+        .iter()
+        .map(|c| summed(std::slice::from_ref(c), c.outputs))
+        .collect::<Option<_>>()?;
+    let halves: Vec<&[NodeConv]> = dc.chunks(DC_HALF_CHUNKS).collect();
+    layers.push(stacked(&halves)?);
+    layers.push(summed(depc, NORMAL_CHANNELS)?);
+    let act = leaky_slope(region)?;
+    let epsilon = clip_min(region, model)?;
+    Some(HeadWeights {
+        layers: layers.try_into().ok()?,
+        act,
+        epsilon,
+    })
+}
+
+/// A `Conv` node's 3x3 weights and bias (the fingerprint has fixed its
+/// stride, padding and the weights' shapes).
+fn node_conv(node: &pb::NodeProto, model: &InferenceModel) -> Option<NodeConv> {
+    let (dims, weights) = constant_of_any_shape(model, node.input.get(1)?)?;
+    let [outputs, inputs, kh, kw] = dims[..] else {
+        return None;
+    };
+    if (kh, kw) != (KERNEL, KERNEL) {
+        return None;
+    }
+    let bias = match node.input.get(2) {
+        Some(b) if !b.is_empty() => Some(constant(model, b, &[outputs])?),
+        _ => None,
+    };
+    Some(NodeConv {
+        outputs,
+        inputs,
+        weights,
+        bias,
+    })
+}
+
+/// One convolution that sums `chunks` over consecutive input channels;
+/// only the first has a bias.
+fn summed(chunks: &[NodeConv], outputs: usize) -> Option<PackedConv> {
+    let first = chunks.first()?;
+    let bias = first.bias.clone()?;
+    if chunks[1..].iter().any(|c| c.bias.is_some() || c.outputs != outputs) {
+        return None;
+    }
+    let inputs: usize = chunks.iter().map(|c| c.inputs).sum();
+    let mut weights = vec![0.0; outputs * inputs * TAPS];
+    let mut offset = 0;
+    for chunk in chunks {
+        for o in 0..outputs {
+            for i in 0..chunk.inputs {
+                let from = (o * chunk.inputs + i) * TAPS;
+                let to = (o * inputs + offset + i) * TAPS;
+                weights[to..to + TAPS].copy_from_slice(&chunk.weights[from..from + TAPS]);
+            }
+        }
+        offset += chunk.inputs;
+    }
+    PackedConv::new(inputs, outputs, &weights, &bias)
+}
+
+/// One convolution whose output channels are those of `parts`, in order.
+fn stacked(parts: &[&[NodeConv]]) -> Option<PackedConv> {
+    let convs: Vec<PackedConv> = parts
+        .iter()
+        .map(|p| summed(p, p.first()?.outputs))
+        .collect::<Option<_>>()?;
+    let inputs = convs.first()?.inputs;
+    if convs.iter().any(|c| c.inputs != inputs) {
+        return None;
+    }
+    let mut weights = Vec::new();
+    let mut bias = Vec::new();
+    for c in &convs {
+        for o in 0..c.outputs {
+            for i in 0..inputs {
+                for k in 0..TAPS {
+                    weights.push(c.weight(o, i, k / KERNEL, k % KERNEL));
+                }
+            }
+        }
+        bias.extend_from_slice(&c.bias);
+    }
+    PackedConv::new(inputs, bias.len(), &weights, &bias)
+}
+
+/// The slope of the head's LeakyReLUs (all equal).
+fn leaky_slope(region: &Region<'_>) -> Option<Activation> {
+    /// ONNX's default LeakyRelu alpha.
+    const DEFAULT_ALPHA: f32 = 0.01;
+    let mut slopes = region.nodes.iter().filter(|n| n.op_type == "LeakyRelu").map(|n| {
+        n.attribute
+            .iter()
+            .find(|a| a.name == "alpha")
+            .map_or(DEFAULT_ALPHA, |a| a.f)
+    });
+    let first = slopes.next()?;
+    if slopes.any(|s| s != first) {
+        return None;
+    }
+    Activation::leaky(first)
+}
+
+/// The lower bound of the head's one Clip (the normalisation's epsilon).
+fn clip_min(region: &Region<'_>, model: &InferenceModel) -> Option<f32> {
+    let clip = match region
+        .nodes
+        .iter()
+        .filter(|n| n.op_type == "Clip")
+        .collect::<Vec<_>>()[..]
+    {
+        [one] => *one,
+        _ => return None,
+    };
+    let min = constant(model, clip.input.get(1)?, &[])?;
+    min.first().copied().filter(|m| *m > 0.0)
+}
+
+/// Shape of the head's input for a network input of `input`.
+pub(crate) fn input_shape(channels: usize, input: GridSize) -> [usize; 4] {
+    [1, channels, input.height / CELL, input.width / CELL]
+}
+
+/// Shape of the normals for `input`.
+pub(crate) fn output_shape(input: GridSize) -> [usize; 4] {
+    [1, NORMAL_CHANNELS, input.height, input.width]
+}
+
+/// The graph up to the head's input, and the graph from the head's input
+/// and output on (its other outputs), for `input`. `None` for the second
+/// when it would still need the graph's own input.
+pub(crate) fn split(
+    model: &InferenceModel,
+    cut: HeadCut,
+    channels: usize,
+    input: GridSize,
+) -> TractResult<Option<(InferenceModel, InferenceModel)>> {
+    let mut before = model.clone();
+    before.select_output_outlets(&[cut.input])?;
+    let before = before.into_compact()?;
+    let mut after = model.clone();
+    let outputs: Vec<OutletId> = after
+        .output_outlets()?
+        .iter()
+        .copied()
+        .filter(|o| *o != cut.output)
+        .collect();
+    after.set_input_outlets(&[cut.input, cut.output])?;
+    after.select_output_outlets(&outputs)?;
+    let mut after = after.into_compact()?;
+    let f32_fact = |shape: [usize; 4]| InferenceFact::dt_shape(f32::datum_type(), shape);
+    after.set_input_fact(0, f32_fact(input_shape(channels, input)))?;
+    after.set_input_fact(1, f32_fact(output_shape(input)))?;
+    let reads_the_input = after
+        .nodes()
+        .iter()
+        .filter(|n| n.inputs.is_empty() && n.op.name() == "Source")
+        .count()
+        > 2;
+    Ok((!reads_the_input).then_some((before, after)))
+}
+
+/// The hex digest of the graph's head region, if it has one: what
+/// [`EXPORTED_FORM`] must be for this graph's head to be taken.
+#[cfg(test)]
+pub(crate) fn region_digest(proto: &pb::ModelProto) -> Option<String> {
+    let graph = proto.graph.as_ref()?;
+    Some(hex(&fingerprint(graph, &region(graph)?)))
+}

@@ -1,0 +1,219 @@
+//! The native head against a plain whole-map definition, and its
+//! recognition in the default model.
+#![allow(unsafe_code)]
+
+use std::sync::Arc;
+
+use liftfeat_core::view::GridSize;
+use liftfeat_core::NORMAL_CHANNELS;
+
+use super::super::conv3x3::tests::{families, noise, random_conv, TOLERANCE};
+use super::super::conv3x3::{scalar, Activation, Layout, PackedConv, PAIR};
+use super::graph::{self, HeadWeights, LAYERS};
+use super::NormalHead;
+
+/// Input channels of the test heads (the real one has 64).
+const CHANNELS: usize = 16;
+/// LiftFeat's LeakyReLU slope.
+const SLOPE: f32 = 0.1;
+
+/// A head with random weights and the real one's channel ratios.
+fn random_head(seed: &mut u32) -> HeadWeights {
+    let (half, quarter, eighth) = (CHANNELS / 2, CHANNELS / 4, CHANNELS / 8);
+    let shapes = [
+        (CHANNELS, half),
+        (CHANNELS + half, half),
+        (half, quarter),
+        (half + quarter, quarter),
+        (quarter, eighth),
+        (quarter + eighth, NORMAL_CHANNELS),
+    ];
+    let layers: [PackedConv; LAYERS] = shapes.map(|(i, o)| random_conv(i, o, seed));
+    HeadWeights {
+        layers,
+        act: Activation::leaky(SLOPE).expect("slope"),
+        epsilon: 1e-12,
+    }
+}
+
+/// Bilinear x2 with align_corners=False by its definition (PyTorch's
+/// source coordinate `(dst + 0.5) / 2 - 0.5`, clamped), on a dense map.
+fn upsampled(map: &[f32], channels: usize, h: usize, w: usize) -> Vec<f32> {
+    let source = |d: usize, n: usize| {
+        let s = ((d as f32 + 0.5) / 2.0 - 0.5).max(0.0);
+        let i0 = (s.floor() as usize).min(n - 1);
+        (i0, (i0 + 1).min(n - 1), s - i0 as f32)
+    };
+    let mut out = vec![0.0; channels * 4 * h * w];
+    for c in 0..channels {
+        for y in 0..2 * h {
+            let (y0, y1, fy) = source(y, h);
+            for x in 0..2 * w {
+                let (x0, x1, fx) = source(x, w);
+                let at = |yy: usize, xx: usize| map[(c * h + yy) * w + xx];
+                let top = at(y0, x0) * (1.0 - fx) + at(y0, x1) * fx;
+                let bottom = at(y1, x0) * (1.0 - fx) + at(y1, x1) * fx;
+                out[(c * 2 * h + y) * 2 * w + x] = top * (1.0 - fy) + bottom * fy;
+            }
+        }
+    }
+    out
+}
+
+/// A dense map through one convolution with the scalar kernel.
+fn convolved(map: &[f32], conv: &PackedConv, act: Activation, h: usize, w: usize) -> Vec<f32> {
+    let sl = Layout::padded(conv.inputs, h, w);
+    let mut src = vec![0.0; sl.len()];
+    for c in 0..conv.inputs {
+        for y in 0..h {
+            for x in 0..w {
+                src[sl.index(c, y as isize, x as isize)] = map[(c * h + y) * w + x];
+            }
+        }
+    }
+    let dl = Layout::dense(conv.outputs, h, w);
+    let mut out = vec![0.0; dl.len()];
+    scalar::conv(&src, &sl, conv, &dl, 0..h / PAIR, act, false, |at, v| {
+        out[at] = v
+    });
+    out
+}
+
+/// The head step by step on whole dense maps (MODEL.md §3).
+fn reference(weights: &HeadWeights, features: &[f32], h8: usize, w8: usize) -> Vec<f32> {
+    let (mut map, mut channels, mut h, mut w) = (features.to_vec(), CHANNELS, h8, w8);
+    for s in 0..3 {
+        let [up, conv] = [&weights.layers[2 * s], &weights.layers[2 * s + 1]];
+        let wide = upsampled(&map, channels, h, w);
+        (h, w) = (2 * h, 2 * w);
+        let mut cat = wide.clone();
+        cat.extend(convolved(&wide, up, weights.act, h, w));
+        map = convolved(&cat, conv, weights.act, h, w);
+        channels = conv.outputs;
+    }
+    let plane = h * w;
+    for i in 0..plane {
+        let norm = (0..NORMAL_CHANNELS)
+            .map(|c| map[c * plane + i].powi(2))
+            .sum::<f32>()
+            .sqrt()
+            .max(weights.epsilon);
+        for c in 0..NORMAL_CHANNELS {
+            map[c * plane + i] /= norm;
+        }
+    }
+    map
+}
+
+#[test]
+fn every_kernel_runs_the_head_as_the_reference() {
+    let mut seed = 5;
+    let weights = Arc::new(random_head(&mut seed));
+    // 1/8 map 4 x 8: the full-resolution step is 32 x 64.
+    let input = GridSize::new(32, 64);
+    let (h8, w8) = (input.height / 8, input.width / 8);
+    let features: Vec<f32> = (0..CHANNELS * h8 * w8).map(|_| noise(&mut seed)).collect();
+    let want = reference(&weights, &features, h8, w8);
+    let unit = (0..input.height * input.width).all(|i| {
+        let plane = input.height * input.width;
+        let n: f32 = (0..3).map(|c| want[c * plane + i].powi(2)).sum();
+        (n - 1.0).abs() < 1e-4
+    });
+    assert!(unit, "the reference normals are not unit vectors");
+    for isa in families() {
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            let mut head = NormalHead::with_isa(Arc::clone(&weights), input, isa)
+                .expect("head")
+                .fork();
+            for run in 0..2 {
+                let mut got = vec![f32::NAN; want.len()];
+                head.run(&features, &mut got, (threads > 1).then_some(&pool));
+                let worst = got
+                    .iter()
+                    .zip(&want)
+                    .map(|(g, w)| (g - w).abs())
+                    .fold(0.0f32, |a, d| if d.is_nan() { f32::INFINITY } else { a.max(d) });
+                assert!(
+                    worst <= 10.0 * TOLERANCE,
+                    "{isa:?}, {threads} threads, run {run}: off by {worst}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn sizes_without_a_kernel_or_with_other_channels_are_refused() {
+    let weights = Arc::new(random_head(&mut 9));
+    for isa in families().into_iter().filter(|i| i.width_multiple() > 1) {
+        // The 1/4 map of a 32-wide input is 8 wide: fine for 8-column tiles
+        // only; 36 is no multiple of 8 at all.
+        let narrow = NormalHead::with_isa(Arc::clone(&weights), GridSize::new(32, 36), isa);
+        assert!(narrow.is_none(), "{isa:?}");
+    }
+    let mut wrong = (*weights).clone();
+    wrong.layers.swap(0, 2);
+    assert!(NormalHead::with_isa(Arc::new(wrong), GridSize::new(32, 64), families()[0]).is_none());
+}
+
+/// The default model's ONNX graph.
+fn default_model() -> Vec<u8> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/models/liftfeat.onnx");
+    std::fs::read(path).expect("the default model")
+}
+
+#[test]
+fn the_default_model_has_the_exported_head() {
+    let (proto, model) = super::super::load::parse(&default_model()).expect("parses");
+    let found = graph::find(&proto, &model);
+    if found.is_none() {
+        let digest = graph::region_digest(&proto);
+        panic!("head not found; the region's digest is {digest:?}, EXPORTED_FORM says {}", graph::EXPORTED_FORM);
+    }
+    let (weights, _) = found.expect("found");
+    let inputs: Vec<usize> = weights.layers.iter().map(|l| l.inputs).collect();
+    let outputs: Vec<usize> = weights.layers.iter().map(|l| l.outputs).collect();
+    assert_eq!(inputs, [64, 96, 32, 48, 16, 24]);
+    assert_eq!(outputs, [32, 32, 16, 16, 8, 3]);
+    assert_eq!(weights.act, Activation::leaky(SLOPE).expect("slope"));
+    assert_eq!(weights.epsilon, 1e-12);
+}
+
+#[test]
+fn a_changed_head_is_not_taken_for_the_exported_one() {
+    let (proto, model) = super::super::load::parse(&default_model()).expect("parses");
+    let graph_of = |p: &tract_onnx::pb::ModelProto| p.graph.clone().expect("graph");
+    // A different slope, an upsampling weight, a renamed scope.
+    let mut slope = proto.clone();
+    let mut g = graph_of(&slope);
+    let relu = g
+        .node
+        .iter_mut()
+        .find(|n| n.name == "/depth_head/LeakyRelu_1")
+        .expect("relu");
+    relu.attribute[0].f = 0.2;
+    slope.graph = Some(g);
+    let mut blend = proto.clone();
+    let mut g = graph_of(&blend);
+    let mul = g
+        .node
+        .iter_mut()
+        .find(|n| n.name == "/depth_head/Constant_17")
+        .expect("constant");
+    let t = mul.attribute[0].t.as_mut().expect("tensor");
+    t.raw_data = 0.3f32.to_le_bytes().to_vec();
+    blend.graph = Some(g);
+    let mut scope = proto.clone();
+    let mut g = graph_of(&scope);
+    for n in &mut g.node {
+        n.name = n.name.replace("/depth_head/", "/head/");
+    }
+    scope.graph = Some(g);
+    for (what, p) in [("slope", slope), ("blend", blend), ("scope", scope)] {
+        assert!(graph::find(&p, &model).is_none(), "{what}");
+    }
+}
