@@ -124,6 +124,8 @@ struct Report {
     threads: usize,
     /// Whether the network's first stages ran natively (`Model::native_stem`).
     native_stem: bool,
+    /// Whether its normal head ran natively (`Model::native_normals`).
+    native_normals: bool,
     keypoints: usize,
     matches: usize,
     load_parse_ms: f64,
@@ -242,6 +244,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let mut ex = c.extractor(&bytes, w, h)?;
     let load = ex.backend().load_timings();
     let native_stem = ex.backend().native_stem();
+    let native_normals = ex.backend().native_normals();
     let mut m = matcher(args.int8, c.threads())?;
     let (mut fa, mut fb, mut mm) = (Features::new(), Features::new(), Matches::new());
     let mut stages: [Vec<Duration>; 6] = Default::default();
@@ -295,6 +298,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             iterations: args.iters,
             threads: c.threads(),
             native_stem,
+            native_normals,
             keypoints: fa.len(),
             matches: mm.len(),
             load_parse_ms: ms(load.parse),
@@ -328,13 +332,14 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         );
     }
     println!(
-        "{w}x{h}, {} iterations, {} thread(s){}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
+        "{w}x{h}, {} iterations, {} thread(s){}{}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
          optimise {:.0} ms | median per image: preprocess {pre:.2} ms, network {net:.2} ms, \
          decode {dec:.2} ms, sampling {samp:.2} ms, extract {total:.2} ms | median per pair: matching {mat:.2} ms",
         args.iters,
         c.threads(),
         if args.int8 { ", int8 matching" } else { "" },
         if native_stem { ", native stem" } else { "" },
+        if native_normals { ", native normal head" } else { "" },
         fa.len(),
         fb.len(),
         mm.len(),

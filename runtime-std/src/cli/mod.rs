@@ -86,6 +86,10 @@ pub struct CommonArgs {
     /// SIMD kernels (the native stem; same outputs up to rounding).
     #[arg(long)]
     no_native_stem: bool,
+    /// Leave the network's normal head to tract instead of liftfeat's SIMD
+    /// kernels (the native normal head; same outputs up to rounding).
+    #[arg(long)]
+    no_native_normals: bool,
     /// The board profile in force, set by `apply_board`.
     #[arg(skip)]
     profile: Option<BoardProfile>,
@@ -173,9 +177,12 @@ impl CommonArgs {
         (self.with_stem_choice(config), resize)
     }
 
-    /// `config` with the `--no-native-stem` choice.
+    /// `config` with the `--no-native-stem` and `--no-native-normals`
+    /// choices.
     fn with_stem_choice(&self, config: ModelConfig) -> ModelConfig {
-        config.with_native_stem(!self.no_native_stem)
+        config
+            .with_native_stem(!self.no_native_stem)
+            .with_native_normals(!self.no_native_normals)
     }
 
     /// An extractor for images of `width x height` (see [`Self::input_for`]).

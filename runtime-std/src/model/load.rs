@@ -15,10 +15,11 @@ use tract_onnx::prelude::{
 use tract_onnx::tract_hir::infer::Factoid;
 use tract_onnx::tract_hir::internal::DimLike;
 
+use super::normal_head::{self, NormalHead};
 use super::outputs::{OutputIndex, OUTPUT_NAMES};
 use super::proto_check;
 use super::stem::{self, Stem};
-use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME};
+use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
 
 /// Rank of every input and output tensor (`N x C x H x W`).
@@ -28,13 +29,25 @@ const CHANNEL_AXIS: usize = 1;
 
 /// The result of [`load`].
 pub(super) struct Loaded {
+    /// The graph, or with a native normal head, the graph up to the head.
     pub plan: Arc<TypedRunnableModel>,
     pub index: OutputIndex,
     pub timings: LoadTimings,
     /// The native stem, when the plan starts after it.
     pub stem: Option<Stem>,
+    /// The native normal head, when the plan stops before it.
+    pub head: Option<LoadedHead>,
     /// The model's own thread pool (`threads > 1`), shared with tract.
     pub pool: Option<Arc<ThreadPool>>,
+}
+
+/// A native normal head and the plan of the graph after it.
+pub(super) struct LoadedHead {
+    pub native: NormalHead,
+    /// From the head's input and the normals to the other outputs.
+    pub plan: Arc<TypedRunnableModel>,
+    /// Positions of `descriptors` and `logits` in that plan's outputs.
+    pub index: [usize; 2],
 }
 
 fn invalid(e: tract_onnx::prelude::TractError) -> Error {
@@ -55,7 +68,9 @@ pub(super) fn shape_err(
 
 /// Parses, checks and optimises `bytes` for the input size in `config`.
 /// With `config.native_stem`, the graph's first two stages run natively
-/// when they match ([`stem::find`]) and this CPU has a kernel.
+/// when they match ([`stem::find`]) and this CPU has a kernel; with
+/// `config.native_normals`, so does the normal head
+/// ([`normal_head::find`]), between two tract plans.
 pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let t0 = Instant::now();
     let (proto, model) = parse(bytes)?;
@@ -64,13 +79,84 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         true => split_stem(&proto, model, config)?,
         false => (model, None),
     };
+    let split = match config.native_normals {
+        true => split_head(&proto, &model, config)?,
+        false => None,
+    };
+    let Some((native, before, after)) = split else {
+        let t1 = Instant::now();
+        let (typed, index) = typed_checked(model, config.input)?;
+        let t2 = Instant::now();
+        let optimised = unwind_to_error("optimisation", || typed.into_optimized())?;
+        let mut loaded = runnable(optimised, index, config.threads, [t0, t1, t2])?;
+        loaded.stem = stem;
+        return Ok(loaded);
+    };
     let t1 = Instant::now();
-    let (typed, index) = typed_checked(model, config.input)?;
+    let before = unwind_to_error("type analysis", || before.into_typed())?;
+    check_head_input(&before, native.input_shape())?;
+    let after = unwind_to_error("type analysis", || after.into_typed())?;
+    let head_index = check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME, LOGITS_NAME])?;
     let t2 = Instant::now();
-    let optimised = unwind_to_error("optimisation", || typed.into_optimized())?;
-    let mut loaded = runnable(optimised, index, config.threads, [t0, t1, t2])?;
+    let before = unwind_to_error("optimisation", || before.into_optimized())?;
+    let after = unwind_to_error("optimisation", || after.into_optimized())?;
+    let index = OutputIndex([0, 1, 2]);
+    let mut loaded = runnable(before, index, config.threads, [t0, t1, t2])?;
+    let options = run_options(&loaded.pool);
+    let plan = after
+        .into_runnable_with_options(&options)
+        .map_err(invalid)?;
+    loaded.timings.optimise = t2.elapsed();
     loaded.stem = stem;
+    loaded.head = Some(LoadedHead {
+        native,
+        plan,
+        index: [head_index[0], head_index[1]],
+    });
     Ok(loaded)
+}
+
+/// The native normal head and the graphs before and after it, where all
+/// can be had; `None` otherwise.
+fn split_head(
+    proto: &pb::ModelProto,
+    model: &InferenceModel,
+    config: &ModelConfig,
+) -> Result<Option<(NormalHead, InferenceModel, InferenceModel)>> {
+    let Some((weights, cut)) = normal_head::find(proto, model) else {
+        return Ok(None);
+    };
+    let channels = weights.input_channels();
+    let Some(native) = NormalHead::new(Arc::new(weights), config.input) else {
+        return Ok(None);
+    };
+    let graphs = unwind_to_error("splitting the normal head", || {
+        normal_head::split(model, cut, channels, config.input)
+    })?;
+    Ok(graphs.map(|(before, after)| (native, before, after)))
+}
+
+/// Checks that the graph before the head ends in its input.
+fn check_head_input(before: &TypedModel, shape: [usize; 4]) -> Result<()> {
+    let outlets = before.output_outlets().map_err(invalid)?;
+    let fact = match outlets {
+        [one] => before.outlet_fact(*one).map_err(invalid)?,
+        _ => {
+            return Err(shape_err(
+                "normal head inputs",
+                "one",
+                outlets.len().to_string(),
+            ))
+        }
+    };
+    if fact.datum_type != f32::datum_type() || fact.shape.as_concrete() != Some(&shape[..]) {
+        return Err(shape_err(
+            "normal head input",
+            format!("f32 {shape:?}"),
+            format!("{fact:?}"),
+        ));
+    }
+    Ok(())
 }
 
 /// The graph without its stem, and the stem, where both can be had;
@@ -131,10 +217,7 @@ pub(super) fn runnable(
 ) -> Result<Loaded> {
     let [t0, t1, t2] = marks;
     let pool = thread_pool(threads)?;
-    let options = RunOptions {
-        executor: pool.clone().map(Executor::MultiThread),
-        ..RunOptions::default()
-    };
+    let options = run_options(&pool);
     let plan = optimised
         .into_runnable_with_options(&options)
         .map_err(invalid)?;
@@ -148,8 +231,17 @@ pub(super) fn runnable(
             optimise: t3 - t2,
         },
         stem: None,
+        head: None,
         pool,
     })
+}
+
+/// tract's run options with the model's pool.
+fn run_options(pool: &Option<Arc<ThreadPool>>) -> RunOptions {
+    RunOptions {
+        executor: pool.clone().map(Executor::MultiThread),
+        ..RunOptions::default()
+    }
 }
 
 /// Runs one tract stage on untrusted graph data; a panic inside tract (one
@@ -246,6 +338,13 @@ pub(super) fn pin_input(model: InferenceModel, input: GridSize) -> Result<Infere
 
 /// Finds the three named outputs and checks their types and shapes.
 pub(super) fn check_outputs(model: &TypedModel, input: GridSize) -> Result<OutputIndex> {
+    let index = check_named_outputs(model, input, &OUTPUT_NAMES)?;
+    Ok(OutputIndex([index[0], index[1], index[2]]))
+}
+
+/// Finds the outputs `wanted` (some of [`OUTPUT_NAMES`], in its order) and
+/// checks their types and shapes; their positions, in the order of `wanted`.
+fn check_named_outputs(model: &TypedModel, input: GridSize, wanted: &[&str]) -> Result<Vec<usize>> {
     let outlets = model.output_outlets().map_err(invalid)?;
     let names: Vec<String> = outlets
         .iter()
@@ -257,18 +356,20 @@ pub(super) fn check_outputs(model: &TypedModel, input: GridSize) -> Result<Outpu
         })
         .collect();
     let (ch, cw) = (input.height / CELL, input.width / CELL);
-    let shapes = [
-        [1, DESCRIPTOR_DIM, ch, cw],
-        [1, KEYPOINT_CHANNELS, ch, cw],
-        [1, NORMAL_CHANNELS, input.height, input.width],
-    ];
-    let mut index = [0usize; 3];
-    for (slot, want_name) in OUTPUT_NAMES.iter().enumerate() {
-        index[slot] = names.iter().position(|n| n == want_name).ok_or_else(|| {
-            shape_err("outputs", format!("{OUTPUT_NAMES:?}"), format!("{names:?}"))
-        })?;
+    let shape_of = |name: &str| match name {
+        DESCRIPTORS_NAME => [1, DESCRIPTOR_DIM, ch, cw],
+        LOGITS_NAME => [1, KEYPOINT_CHANNELS, ch, cw],
+        _ => [1, NORMAL_CHANNELS, input.height, input.width],
+    };
+    let mut index = vec![0usize; wanted.len()];
+    for (slot, want_name) in wanted.iter().enumerate() {
+        index[slot] = names
+            .iter()
+            .position(|n| n == want_name)
+            .ok_or_else(|| shape_err("outputs", format!("{wanted:?}"), format!("{names:?}")))?;
     }
-    for ((want_name, want_shape), pos) in OUTPUT_NAMES.iter().zip(shapes).zip(index) {
+    for (want_name, &pos) in wanted.iter().zip(&index) {
+        let want_shape = shape_of(want_name);
         let fact = model.outlet_fact(outlets[pos]).map_err(invalid)?;
         let shape = fact.shape.as_concrete();
         if *want_name == DESCRIPTORS_NAME {
@@ -282,7 +383,7 @@ pub(super) fn check_outputs(model: &TypedModel, input: GridSize) -> Result<Outpu
             ));
         }
     }
-    Ok(OutputIndex(index))
+    Ok(index)
 }
 
 /// Refuses a model trained for another descriptor length: its `descriptors`

@@ -56,6 +56,10 @@ pub struct ModelConfig {
     /// whole graph to tract, and [`Model::compile`] then keeps the stem in
     /// the compiled graph. See [`Model::native_stem`].
     pub native_stem: bool,
+    /// Run the normal head with liftfeat's own SIMD kernels where the graph
+    /// and the CPU allow (default); `false` leaves it to tract. Compiled
+    /// models always leave it to tract. See [`Model::native_normals`].
+    pub native_normals: bool,
 }
 
 impl ModelConfig {
@@ -65,6 +69,7 @@ impl ModelConfig {
             input: GridSize::new(height, width),
             threads: 1,
             native_stem: true,
+            native_normals: true,
         }
     }
 
@@ -83,6 +88,12 @@ impl ModelConfig {
     /// Turns the native stem on (the default) or off.
     pub const fn with_native_stem(mut self, native: bool) -> Self {
         self.native_stem = native;
+        self
+    }
+
+    /// Turns the native normal head on (the default) or off.
+    pub const fn with_native_normals(mut self, native: bool) -> Self {
+        self.native_normals = native;
         self
     }
 
@@ -141,6 +152,9 @@ pub struct Model {
     timings: LoadTimings,
     /// The native stem and its output buffer, when the plan starts after it.
     stem: Option<(stem::Stem, Vec<f32>)>,
+    /// The native normal head and the plan after it, when the plan stops
+    /// before it.
+    head: Option<Head>,
     /// The model's own thread pool (`threads > 1`), shared with tract.
     pool: Option<Arc<ThreadPool>>,
 }
@@ -187,6 +201,7 @@ impl Model {
             outputs: OutputStore::default(),
             timings: loaded.timings,
             stem: loaded.stem.map(with_buffer),
+            head: loaded.head.map(Head::new).transpose()?,
             pool: loaded.pool,
         })
     }
@@ -239,6 +254,7 @@ impl Model {
             outputs: OutputStore::default(),
             timings: LoadTimings::default(),
             stem: self.stem.as_ref().map(|(s, _)| with_buffer(s.fork())),
+            head: self.head.as_ref().map(Head::fork).transpose()?,
             pool: self.pool.clone(),
         })
     }
@@ -259,6 +275,15 @@ impl Model {
         self.stem.is_some()
     }
 
+    /// Whether the network's normal head runs natively (liftfeat's
+    /// kernels) between two tract plans. For ONNX graphs with the normal
+    /// head as LiftFeat's exporter writes it (not the int8 graphs), on
+    /// x86-64 with AVX2 + FMA or AVX-512F and on aarch64, unless
+    /// [`ModelConfig::native_normals`] is off; never for compiled models.
+    pub fn native_normals(&self) -> bool {
+        self.head.is_some()
+    }
+
     /// How long loading this model took (zero for a [`Model::fork`]).
     pub fn load_timings(&self) -> LoadTimings {
         self.timings
@@ -275,18 +300,15 @@ impl Model {
             });
         }
         let inference = |e: tract_onnx::prelude::TractError| Error::Inference(format!("{e:#}"));
+        // The model's pool, or tract's default one (a board's).
+        let default = match current_tract_executor() {
+            Executor::MultiThread(pool) => Some(pool),
+            _ => None,
+        };
+        let pool = self.pool.as_ref().or(default.as_ref()).map(|p| &**p);
         let tensor = match &mut self.stem {
             Some((stem, out)) => {
-                // The model's pool, or tract's default one (a board's).
-                let default = match current_tract_executor() {
-                    Executor::MultiThread(pool) => Some(pool),
-                    _ => None,
-                };
-                stem.run(
-                    image,
-                    out,
-                    self.pool.as_ref().or(default.as_ref()).map(|p| &**p),
-                );
+                stem.run(image, out, pool);
                 Tensor::from_shape(&stem.output_shape(), out).map_err(inference)?
             }
             None => Tensor::from_shape(&[1, 1, height, width], image).map_err(inference)?,
@@ -295,9 +317,89 @@ impl Model {
         let outputs = self.state.run(inputs).map_err(inference);
         vector_state::clear_upper_halves();
         let outputs = outputs?;
+        let outputs = match &mut self.head {
+            Some(head) => head.run(outputs, self.config.input, pool)?,
+            None => outputs,
+        };
         self.outputs.store(outputs, &self.index)?;
         Ok(())
     }
+}
+
+/// A native normal head with the plan after it and that plan's state.
+#[derive(Debug)]
+struct Head {
+    native: normal_head::NormalHead,
+    plan: Arc<TypedRunnableModel>,
+    state: TypedSimpleState,
+    /// Positions of `descriptors` and `logits` in the plan's outputs.
+    index: [usize; 2],
+}
+
+impl Head {
+    fn new(loaded: load::LoadedHead) -> Result<Self> {
+        let state = loaded.plan.spawn().map_err(invalid)?;
+        Ok(Self {
+            native: loaded.native,
+            plan: loaded.plan,
+            state,
+            index: loaded.index,
+        })
+    }
+
+    fn fork(&self) -> Result<Self> {
+        Ok(Self {
+            native: self.native.fork(),
+            plan: Arc::clone(&self.plan),
+            state: self.plan.spawn().map_err(invalid)?,
+            index: self.index,
+        })
+    }
+
+    /// From the first plan's output (the head's input) to all three
+    /// outputs, in [`outputs::OUTPUT_NAMES`] order.
+    fn run(
+        &mut self,
+        before: TVec<TValue>,
+        input: GridSize,
+        pool: Option<&ThreadPool>,
+    ) -> Result<TVec<TValue>> {
+        let inference = |e: tract_onnx::prelude::TractError| Error::Inference(format!("{e:#}"));
+        let features = before
+            .into_iter()
+            .next()
+            .ok_or_else(|| Error::Inference("no normal head input".into()))?;
+        let mut normals =
+            Tensor::zero::<f32>(&normal_head::output_shape(input)).map_err(inference)?;
+        {
+            let src = features
+                .try_as_plain_ram()
+                .and_then(|v| v.as_slice::<f32>())
+                .map_err(inference)?;
+            let mut view = normals.try_as_plain_ram_mut().map_err(inference)?;
+            let dst = view.as_slice_mut::<f32>().map_err(inference)?;
+            self.native.run(src, dst, pool);
+        }
+        let normals = normals.into_tvalue();
+        let inputs: TVec<TValue> = [features, normals.clone()].into_iter().collect();
+        let outputs = self.state.run(inputs).map_err(inference);
+        vector_state::clear_upper_halves();
+        let mut outputs = outputs?;
+        let mut take = |slot: usize| {
+            outputs
+                .get_mut(slot)
+                .map(|v| std::mem::replace(v, normals.clone()))
+                .ok_or_else(|| Error::Inference(format!("missing output {slot}")))
+        };
+        let [d, k] = self.index;
+        let (d, k) = (take(d)?, take(k)?);
+        Ok([d, k, normals].into_iter().collect())
+    }
+}
+
+/// A tract error as [`Error::ModelInvalid`].
+fn invalid(e: tract_onnx::prelude::TractError) -> Error {
+    Error::ModelInvalid(format!("{e:#}"))
 }
 
 /// A stem with its output buffer.

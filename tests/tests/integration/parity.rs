@@ -167,18 +167,26 @@ fn top_k_on_pytorch_tensors(f: &Fixture) {
     }
 }
 
-/// Loads the fixture's model at its padded size, with the native stem or
-/// with tract alone.
-fn fixture_model(f: &Fixture, native: bool) -> Model {
+/// Which layers run natively: the stem, the normal head.
+type Native = (bool, bool);
+/// Every path the parity tests run: all native, the stem only, tract alone.
+const PATHS: [Native; 3] = [(true, true), (true, false), (false, false)];
+
+/// Loads the fixture's model at its padded size, with the native stem and
+/// normal head or with tract alone.
+fn fixture_model(f: &Fixture, (stem, normals): Native) -> Model {
     let p = f.manifest.padded_size;
-    let config = ModelConfig::new(p.height, p.width).with_native_stem(native);
+    let config = ModelConfig::new(p.height, p.width)
+        .with_native_stem(stem)
+        .with_native_normals(normals);
     let model = Model::from_path(f.model_path(), config).unwrap();
-    assert_eq!(model.native_stem(), native && native_stem_here());
+    assert_eq!(model.native_stem(), stem && native_kernels_here());
+    assert_eq!(model.native_normals(), normals && native_kernels_here());
     model
 }
 
-/// Whether this CPU has a native stem kernel (`Model::native_stem`).
-fn native_stem_here() -> bool {
+/// Whether this CPU has native kernels (`Model::native_stem`).
+fn native_kernels_here() -> bool {
     #[cfg(target_arch = "x86_64")]
     return std::arch::is_x86_feature_detected!("avx2")
         && std::arch::is_x86_feature_detected!("fma")
@@ -188,13 +196,13 @@ fn native_stem_here() -> bool {
 }
 
 fn tract_pipeline_from_the_pngs(f: &Fixture) {
-    for native in [true, false] {
-        eprintln!("(3) native stem: {native}");
+    for native in PATHS {
+        eprintln!("(3) native stem, normal head: {native:?}");
         pipeline_from_the_pngs(f, native);
     }
 }
 
-fn pipeline_from_the_pngs(f: &Fixture, native: bool) {
+fn pipeline_from_the_pngs(f: &Fixture, native: Native) {
     let mut ex = Extractor::new(fixture_model(f, native), parity_config(f)).unwrap();
     let mut feats = Vec::new();
     for side in SIDES {
@@ -221,13 +229,13 @@ fn pipeline_from_the_pngs(f: &Fixture, native: bool) {
 }
 
 fn tract_outputs_close_to_pytorch(f: &Fixture) {
-    for native in [true, false] {
-        eprintln!("(2) native stem: {native}");
+    for native in PATHS {
+        eprintln!("(2) native stem, normal head: {native:?}");
         outputs_close_to_pytorch(f, native);
     }
 }
 
-fn outputs_close_to_pytorch(f: &Fixture, native: bool) {
+fn outputs_close_to_pytorch(f: &Fixture, native: Native) {
     let mut model = fixture_model(f, native);
     for side in SIDES {
         let out = model.infer(&f.f32(&format!("{side}/input")).data).unwrap();

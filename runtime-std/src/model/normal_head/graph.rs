@@ -23,26 +23,46 @@ use super::super::NORMALS_NAME;
 
 /// Scope of the head's nodes in the exported graph.
 const SCOPE: &str = "/depth_head/";
-/// SHA-256 of [`fingerprint`] for the exporter's form of the head
-/// (`tools/liftfeat/export_direct.py`). When the exporter changes the
-/// head, `normal_head::tests::the_default_model_has_the_exported_head`
-/// prints the new digest.
-pub(crate) const EXPORTED_FORM: &str =
-    "180e595f5084c077da304bde85884ecb56756e590a3b40519d37c074ec729552";
+/// The forms of the head that are run natively, by the SHA-256 of their
+/// [`fingerprint`]. When the exporter changes the head,
+/// `normal_head::tests::the_exported_forms_are_recognised` prints the new
+/// digest.
+const FORMS: [(&str, Form); 2] = [
+    (
+        "180e595f5084c077da304bde85884ecb56756e590a3b40519d37c074ec729552",
+        Form::Direct,
+    ),
+    (
+        "5a734ed194cddbfa2229057ee6f630608ebfdc856260a681abd0426a0dfaddf3",
+        Form::Plain,
+    ),
+];
+
+/// How an exported graph writes the head.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Form {
+    /// `tools/liftfeat/export.py` (the default model): upsampling as
+    /// slices, weighted sums and an interleave (`upsample2x_separable`),
+    /// and the full-resolution step as sums of narrow convolutions
+    /// (`export_direct.py`).
+    Direct,
+    /// PyTorch's own export of the module: `Resize` (linear, half-pixel)
+    /// and one node per convolution, as in the seeded parity fixture.
+    Plain,
+}
 
 /// Side of the head's convolution kernels.
 const KERNEL: usize = 3;
-/// Convolutions of the exported form, in graph order: upsampleDa,
+/// Convolutions of the direct form, in graph order: upsampleDa,
 /// convDepa, upsampleDb, convDepb as one node each, then the
-/// full-resolution step as sums of narrow convolutions
-/// (`export_direct.py`): each half of upsampleDc over three input chunks,
-/// and convDepc over five.
+/// full-resolution step as sums of narrow convolutions: each half of
+/// upsampleDc over three input chunks, and convDepc over five.
 const PLAIN_CONVS: usize = 4;
 /// Chunks of each of upsampleDc's two halves, and of convDepc.
 const DC_HALF_CHUNKS: usize = 3;
 const DC_HALVES: usize = 2;
 const DEPC_CHUNKS: usize = 5;
-/// Every convolution node of the exported form.
+/// Every convolution node of the direct form.
 const CONV_NODES: usize = PLAIN_CONVS + DC_HALVES * DC_HALF_CHUNKS + DEPC_CHUNKS;
 
 /// Convolutions of the head, batch norms folded in.
@@ -91,10 +111,9 @@ pub(crate) fn find(
 ) -> Option<(HeadWeights, HeadCut)> {
     let graph = proto.graph.as_ref()?;
     let region = region(graph)?;
-    if hex(&fingerprint(graph, &region)) != EXPORTED_FORM {
-        return None;
-    }
-    let weights = weights(&region, model)?;
+    let digest = hex(&fingerprint(graph, &region));
+    let form = FORMS.iter().find(|(d, _)| *d == digest)?.1;
+    let weights = weights(&region, form, model)?;
     let cut = HeadCut {
         input: model.find_outlet_label(region.input)?,
         output: model.find_outlet_label(NORMALS_NAME)?,
@@ -263,26 +282,28 @@ struct NodeConv {
     bias: Option<Vec<f32>>,
 }
 
-/// The weights of a region whose fingerprint is the exported form's.
-fn weights(region: &Region<'_>, model: &InferenceModel) -> Option<HeadWeights> {
+/// The weights of a region whose fingerprint is that of `form`.
+fn weights(region: &Region<'_>, form: Form, model: &InferenceModel) -> Option<HeadWeights> {
     let convs: Vec<NodeConv> = region
         .nodes
         .iter()
         .filter(|n| n.op_type == "Conv")
         .map(|n| node_conv(n, model))
         .collect::<Option<_>>()?;
-    if convs.len() != CONV_NODES {
-        return None;
-    }
-    let (plain, rest) = convs.split_at(PLAIN_CONVS);
-    let (dc, depc) = rest.split_at(DC_HALVES * DC_HALF_CHUNKS);
-    let mut layers: Vec<PackedConv> = plain
-        .iter()
-        .map(|c| summed(std::slice::from_ref(c), c.outputs))
-        .collect::<Option<_>>()?;
-    let halves: Vec<&[NodeConv]> = dc.chunks(DC_HALF_CHUNKS).collect();
-    layers.push(stacked(&halves)?);
-    layers.push(summed(depc, NORMAL_CHANNELS)?);
+    let single = |c: &NodeConv| summed(std::slice::from_ref(c), c.outputs);
+    let layers: Vec<PackedConv> = match form {
+        Form::Plain if convs.len() == LAYERS => convs.iter().map(single).collect::<Option<_>>()?,
+        Form::Direct if convs.len() == CONV_NODES => {
+            let (plain, rest) = convs.split_at(PLAIN_CONVS);
+            let (dc, depc) = rest.split_at(DC_HALVES * DC_HALF_CHUNKS);
+            let mut layers: Vec<PackedConv> = plain.iter().map(single).collect::<Option<_>>()?;
+            let halves: Vec<&[NodeConv]> = dc.chunks(DC_HALF_CHUNKS).collect();
+            layers.push(stacked(&halves)?);
+            layers.push(summed(depc, NORMAL_CHANNELS)?);
+            layers
+        }
+        _ => return None,
+    };
     let act = leaky_slope(region)?;
     let epsilon = clip_min(region, model)?;
     Some(HeadWeights {
@@ -319,7 +340,10 @@ fn node_conv(node: &pb::NodeProto, model: &InferenceModel) -> Option<NodeConv> {
 fn summed(chunks: &[NodeConv], outputs: usize) -> Option<PackedConv> {
     let first = chunks.first()?;
     let bias = first.bias.clone()?;
-    if chunks[1..].iter().any(|c| c.bias.is_some() || c.outputs != outputs) {
+    if chunks[1..]
+        .iter()
+        .any(|c| c.bias.is_some() || c.outputs != outputs)
+    {
         return None;
     }
     let inputs: usize = chunks.iter().map(|c| c.inputs).sum();
@@ -367,12 +391,16 @@ fn stacked(parts: &[&[NodeConv]]) -> Option<PackedConv> {
 fn leaky_slope(region: &Region<'_>) -> Option<Activation> {
     /// ONNX's default LeakyRelu alpha.
     const DEFAULT_ALPHA: f32 = 0.01;
-    let mut slopes = region.nodes.iter().filter(|n| n.op_type == "LeakyRelu").map(|n| {
-        n.attribute
-            .iter()
-            .find(|a| a.name == "alpha")
-            .map_or(DEFAULT_ALPHA, |a| a.f)
-    });
+    let mut slopes = region
+        .nodes
+        .iter()
+        .filter(|n| n.op_type == "LeakyRelu")
+        .map(|n| {
+            n.attribute
+                .iter()
+                .find(|a| a.name == "alpha")
+                .map_or(DEFAULT_ALPHA, |a| a.f)
+        });
     let first = slopes.next()?;
     if slopes.any(|s| s != first) {
         return None;
@@ -440,9 +468,15 @@ pub(crate) fn split(
 }
 
 /// The hex digest of the graph's head region, if it has one: what
-/// [`EXPORTED_FORM`] must be for this graph's head to be taken.
+/// [`FORMS`] must list for this graph's head to be taken.
 #[cfg(test)]
 pub(crate) fn region_digest(proto: &pb::ModelProto) -> Option<String> {
     let graph = proto.graph.as_ref()?;
     Some(hex(&fingerprint(graph, &region(graph)?)))
+}
+
+/// The form with this digest.
+#[cfg(test)]
+pub(crate) fn form_of(digest: &str) -> Option<Form> {
+    FORMS.iter().find(|(d, _)| *d == digest).map(|f| f.1)
 }

@@ -32,7 +32,7 @@ use liftfeat_core::{CELL, NORMAL_CHANNELS};
 use rayon::ThreadPool;
 
 use super::conv3x3::{split_rows, Isa, Layout, PackedConv, Pass, PAIR};
-pub(crate) use graph::{find, input_shape, output_shape, split, HeadCut, HeadWeights};
+pub(crate) use graph::{find, input_shape, output_shape, split, HeadWeights};
 use upsample::upsample;
 
 /// Decoder steps: 1/8 -> 1/4 -> 1/2 -> full resolution.
@@ -125,10 +125,14 @@ impl NormalHead {
     pub fn run(&mut self, features: &[f32], normals: &mut [f32], pool: Option<&ThreadPool>) {
         let [_, c, h8, w8] = self.input_shape();
         debug_assert_eq!(features.len(), c * h8 * w8);
-        debug_assert_eq!(normals.len(), NORMAL_CHANNELS * self.input.height * self.input.width);
+        debug_assert_eq!(
+            normals.len(),
+            NORMAL_CHANNELS * self.input.height * self.input.width
+        );
         let mut src_layout = Layout::dense(c, h8, w8);
         let [out_a, out_b] = &mut self.outs;
-        let dsts: [*mut f32; STEPS] = [out_a.as_mut_ptr(), out_b.as_mut_ptr(), normals.as_mut_ptr()];
+        let dsts: [*mut f32; STEPS] =
+            [out_a.as_mut_ptr(), out_b.as_mut_ptr(), normals.as_mut_ptr()];
         let mut src: &[f32] = features;
         for (s, (maps, cat)) in self.steps.iter().zip(&mut self.cats).enumerate() {
             let [up, conv] = [&self.weights.layers[2 * s], &self.weights.layers[2 * s + 1]];

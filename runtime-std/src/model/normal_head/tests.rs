@@ -9,7 +9,7 @@ use liftfeat_core::NORMAL_CHANNELS;
 
 use super::super::conv3x3::tests::{families, noise, random_conv, TOLERANCE};
 use super::super::conv3x3::{scalar, Activation, Layout, PackedConv, PAIR};
-use super::graph::{self, HeadWeights, LAYERS};
+use super::graph::{self, Form, HeadWeights, LAYERS};
 use super::NormalHead;
 
 /// Input channels of the test heads (the real one has 64).
@@ -132,11 +132,14 @@ fn every_kernel_runs_the_head_as_the_reference() {
             for run in 0..2 {
                 let mut got = vec![f32::NAN; want.len()];
                 head.run(&features, &mut got, (threads > 1).then_some(&pool));
-                let worst = got
-                    .iter()
-                    .zip(&want)
-                    .map(|(g, w)| (g - w).abs())
-                    .fold(0.0f32, |a, d| if d.is_nan() { f32::INFINITY } else { a.max(d) });
+                let worst =
+                    got.iter()
+                        .zip(&want)
+                        .map(|(g, w)| (g - w).abs())
+                        .fold(
+                            0.0f32,
+                            |a, d| if d.is_nan() { f32::INFINITY } else { a.max(d) },
+                        );
                 assert!(
                     worst <= 10.0 * TOLERANCE,
                     "{isa:?}, {threads} threads, run {run}: off by {worst}"
@@ -162,25 +165,39 @@ fn sizes_without_a_kernel_or_with_other_channels_are_refused() {
 
 /// The default model's ONNX graph.
 fn default_model() -> Vec<u8> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/models/liftfeat.onnx");
-    std::fs::read(path).expect("the default model")
+    read(DEFAULT_MODEL)
+}
+
+/// The default model, in the direct form.
+const DEFAULT_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/liftfeat.onnx");
+/// The seeded parity fixture, in PyTorch's plain form.
+const SEEDED_MODEL: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../tests/data/parity/seeded/liftfeat_seeded_128x160.onnx"
+);
+
+fn read(path: &str) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
 #[test]
-fn the_default_model_has_the_exported_head() {
-    let (proto, model) = super::super::load::parse(&default_model()).expect("parses");
-    let found = graph::find(&proto, &model);
-    if found.is_none() {
-        let digest = graph::region_digest(&proto);
-        panic!("head not found; the region's digest is {digest:?}, EXPORTED_FORM says {}", graph::EXPORTED_FORM);
+fn the_exported_forms_are_recognised() {
+    for (path, form) in [(DEFAULT_MODEL, Form::Direct), (SEEDED_MODEL, Form::Plain)] {
+        let (proto, model) = super::super::load::parse(&read(path)).expect("parses");
+        let digest = graph::region_digest(&proto).expect("a head region");
+        assert_eq!(
+            graph::form_of(&digest),
+            Some(form),
+            "{path}: digest {digest}"
+        );
+        let (weights, _) = graph::find(&proto, &model).expect("found");
+        let inputs: Vec<usize> = weights.layers.iter().map(|l| l.inputs).collect();
+        let outputs: Vec<usize> = weights.layers.iter().map(|l| l.outputs).collect();
+        assert_eq!(inputs, [64, 96, 32, 48, 16, 24]);
+        assert_eq!(outputs, [32, 32, 16, 16, 8, 3]);
+        assert_eq!(weights.act, Activation::leaky(SLOPE).expect("slope"));
+        assert_eq!(weights.epsilon, 1e-12);
     }
-    let (weights, _) = found.expect("found");
-    let inputs: Vec<usize> = weights.layers.iter().map(|l| l.inputs).collect();
-    let outputs: Vec<usize> = weights.layers.iter().map(|l| l.outputs).collect();
-    assert_eq!(inputs, [64, 96, 32, 48, 16, 24]);
-    assert_eq!(outputs, [32, 32, 16, 16, 8, 3]);
-    assert_eq!(weights.act, Activation::leaky(SLOPE).expect("slope"));
-    assert_eq!(weights.epsilon, 1e-12);
 }
 
 #[test]

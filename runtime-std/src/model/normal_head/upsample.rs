@@ -34,7 +34,11 @@ pub(crate) unsafe fn upsample(
         return;
     }
     // Three source rows upsampled along the columns: above, here, below.
-    let mut rows = [vec![0.0; FACTOR * w], vec![0.0; FACTOR * w], vec![0.0; FACTOR * w]];
+    let mut rows = [
+        vec![0.0; FACTOR * w],
+        vec![0.0; FACTOR * w],
+        vec![0.0; FACTOR * w],
+    ];
     for c in channels {
         let row = |y: usize| {
             let at = sl.index(c, y as isize, 0);
