@@ -56,7 +56,9 @@ fn same_outputs_as_the_onnx(native: bool) {
     let config = seeded_config(&f).with_native_stem(native);
     let onnx = std::fs::read(f.model_path()).unwrap();
     let compiled = Model::compile(&onnx, config).unwrap();
-    let mut from_onnx = Model::from_path(f.model_path(), config).unwrap();
+    // Compiled models leave the normal head to tract.
+    let onnx_config = config.with_native_normals(false);
+    let mut from_onnx = Model::from_path(f.model_path(), onnx_config).unwrap();
     let mut from_compiled = Model::from_bytes(&compiled, config).unwrap();
     assert_eq!(from_compiled.native_stem(), native);
     assert_eq!(from_onnx.native_stem(), from_compiled.native_stem());

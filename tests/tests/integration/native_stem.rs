@@ -5,10 +5,8 @@
 
 use liftfeat::{Model, ModelConfig};
 use liftfeat_tests::Fixture;
-use prost::Message;
-use tract_onnx::pb;
 
-use crate::support::outputs::all_outputs;
+use crate::support::outputs::{all_outputs, with_output};
 
 /// Largest difference allowed between the stem and tract alone, per output
 /// value (both are within 1e-3 of PyTorch: `parity.rs`).
@@ -59,25 +57,6 @@ fn the_stem_gives_tract_outputs_and_can_be_turned_off() {
     );
 }
 
-/// The seeded ONNX with `tensor` added as a graph output.
-fn with_output(f: &Fixture, tensor: &str) -> Vec<u8> {
-    let bytes = std::fs::read(f.model_path()).unwrap();
-    let mut model = pb::ModelProto::decode(bytes.as_slice()).unwrap();
-    let graph = model.graph.as_mut().unwrap();
-    assert!(
-        graph
-            .node
-            .iter()
-            .any(|n| n.output.iter().any(|o| o == tensor)),
-        "{tensor} is not in the graph"
-    );
-    graph.output.push(pb::ValueInfoProto {
-        name: tensor.into(),
-        ..Default::default()
-    });
-    model.encode_to_vec()
-}
-
 #[test]
 fn a_stem_tensor_read_outside_the_stem_leaves_the_graph_to_tract() {
     let f = Fixture::seeded();
@@ -86,7 +65,8 @@ fn a_stem_tensor_read_outside_the_stem_leaves_the_graph_to_tract() {
     let want = all_outputs(&mut tract, &input);
     // conv1a's ReLU inside the stem, and the stem's own output.
     for tensor in ["/Relu_output_0", "/MaxPool_1_output_0"] {
-        let mut model = Model::from_bytes(&with_output(&f, tensor), config(&f)).unwrap();
+        let mut model =
+            Model::from_bytes(&with_output(&f.model_path(), tensor), config(&f)).unwrap();
         assert!(!model.native_stem(), "{tensor} is a graph output");
         let d = max_diff(&all_outputs(&mut model, &input), &want);
         assert!(d <= TOLERANCE, "{tensor}: {d}");
