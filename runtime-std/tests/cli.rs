@@ -472,3 +472,27 @@ fn match_align_needs_homography() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("--homography"), "{stderr}");
 }
+
+#[test]
+fn bench_json_says_which_parts_ran_natively() {
+    let model = model();
+    let model = model.to_str().unwrap();
+    let bench = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "bench", "--size", "160x120", "--iters", "1", "--json", "--model", model,
+        ];
+        args.extend_from_slice(extra);
+        let (ok, stdout, stderr) = run(&args);
+        assert!(ok, "{stdout}{stderr}");
+        serde_json::from_str(stdout.trim()).unwrap()
+    };
+    let native = bench(&[]);
+    // Both parts have kernels on the same CPUs, for this size.
+    assert_eq!(native["native_normals"], native["native_stem"], "{native}");
+    let stem_only = bench(&["--no-native-normals"]);
+    assert_eq!(stem_only["native_normals"], false);
+    assert_eq!(stem_only["native_stem"], native["native_stem"]);
+    let tract = bench(&["--no-native-stem", "--no-native-normals"]);
+    assert_eq!(tract["native_normals"], false);
+    assert_eq!(tract["native_stem"], false);
+}

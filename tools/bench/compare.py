@@ -19,9 +19,10 @@ machine load hits all of them alike):
 ``--compiled`` adds our fp32 graph compiled for ``--size`` by ``liftfeat
 compile`` (faster to load), in the same rounds.
 
-``--tract-only`` adds our fp32 graph once more with ``--no-native-stem``
-(tract runs the whole graph, the network's first two stages included), in
-the same rounds: the native stem's gain, side by side.
+``--tract-only`` adds our fp32 graph twice more, in the same rounds: with
+``--no-native-normals`` (the native stem only; tract runs the normal head)
+and with ``--no-native-stem --no-native-normals`` (tract runs the whole
+graph): the gain of each native part, side by side.
 
 ``--tract-knob KEY=VALUE`` (repeatable) adds our runtime once more per
 graph with that tract setting in its environment, e.g. ``TRACT_AMX_BF16=1``
@@ -152,17 +153,21 @@ def parse_knob(text):
     return key, value
 
 
-#: The ``liftfeat`` flag that leaves the whole graph to tract.
-TRACT_ONLY_FLAG = "--no-native-stem"
+#: The ``liftfeat`` flag that leaves the normal head to tract.
+NO_NATIVE_NORMALS = "--no-native-normals"
+#: The ``liftfeat`` flags that leave the whole graph to tract.
+TRACT_ONLY_FLAGS = ("--no-native-stem", NO_NATIVE_NORMALS)
 
 
 def our_variants(args, compiled=None):
     """{label: (graph, env, flags)}: each graph (and ``compiled``, the fp32
     graph compiled by ``liftfeat compile``, if given) plain and with each
-    ``--tract-knob``; with ``--tract-only``, the fp32 graph on tract alone."""
+    ``--tract-knob``; with ``--tract-only``, the fp32 graph with the native
+    stem only and on tract alone."""
     graphs = {"liftfeat fp32": (args.onnx, ())}
     if getattr(args, "tract_only", False):
-        graphs["liftfeat fp32 tract only"] = (args.onnx, (TRACT_ONLY_FLAG,))
+        graphs["liftfeat fp32 native stem only"] = (args.onnx, (NO_NATIVE_NORMALS,))
+        graphs["liftfeat fp32 tract only"] = (args.onnx, TRACT_ONLY_FLAGS)
     if compiled is not None:
         graphs["liftfeat fp32 compiled"] = (compiled, ())
     if args.int8 is not None:
@@ -279,7 +284,7 @@ def main(argv=None) -> int:
     parser.add_argument("--tract-knob", type=parse_knob, action="append", default=[],
                         metavar="TRACT_NAME=VALUE", help="also run ours with this tract setting (repeatable)")
     parser.add_argument("--tract-only", action="store_true",
-                        help="also our fp32 graph with the whole network on tract (no native stem)")
+                        help="also our fp32 graph with the native stem only, and on tract alone")
     parser.add_argument("--compiled", action="store_true",
                         help="also run the fp32 graph compiled for --size (liftfeat compile)")
     parser.add_argument("--json-out", type=pathlib.Path, help="also write every measurement here")
