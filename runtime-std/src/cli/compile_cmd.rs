@@ -28,7 +28,7 @@ pub fn run(args: &CompileArgs) -> Result<(), CliError> {
     let (width, height) = args.size;
     let config = args
         .common
-        .with_stem_choice(ModelConfig::for_image(width, height));
+        .with_native_choices(ModelConfig::for_image(width, height));
     let compiled = Model::compile(&args.common.model_bytes()?, config)?;
     output::write(&args.out, &compiled)?;
     println!(

@@ -44,7 +44,7 @@ impl<'a> Extractors<'a> {
         };
         let config = self
             .common
-            .with_stem_choice(config.with_threads(self.common.threads()));
+            .with_native_choices(config.with_threads(self.common.threads()));
         let found = self
             .cache
             .iter()

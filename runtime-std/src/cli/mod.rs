@@ -174,12 +174,12 @@ impl CommonArgs {
                 ResizeMode::Pad,
             ),
         };
-        (self.with_stem_choice(config), resize)
+        (self.with_native_choices(config), resize)
     }
 
     /// `config` with the `--no-native-stem` and `--no-native-normals`
     /// choices.
-    fn with_stem_choice(&self, config: ModelConfig) -> ModelConfig {
+    fn with_native_choices(&self, config: ModelConfig) -> ModelConfig {
         config
             .with_native_stem(!self.no_native_stem)
             .with_native_normals(!self.no_native_normals)

@@ -48,7 +48,7 @@ pub const NORMALS_NAME: &str = "normals";
 pub struct ModelConfig {
     /// Network input size in pixels; both sides positive multiples of 32.
     pub input: GridSize,
-    /// Threads for tract's matrix products and the native stem: 1 = the
+    /// Threads for tract's matrix products and the native layers: 1 = the
     /// calling thread only.
     pub threads: usize,
     /// Run the network's first two stages with liftfeat's own SIMD kernels
@@ -225,7 +225,9 @@ impl Model {
     /// decluttering (faster; BENCHMARKS.md, "Compiled models"). The file holds one
     /// input size and is read only by this liftfeat version; its header
     /// carries the SHA-256 of the graph, checked at load. Only float graphs
-    /// compile: tract 0.23 cannot store int8 QDQ graphs as NNEF.
+    /// compile: tract 0.23 cannot store int8 QDQ graphs as NNEF. A compiled
+    /// model runs the native stem but leaves the normal head to tract
+    /// ([`Model::native_normals`]).
     ///
     /// # Errors
     /// [`Error::InputSize`] for a bad `config`, otherwise as
@@ -384,11 +386,11 @@ impl Head {
         let inputs: TVec<TValue> = [features, normals.clone()].into_iter().collect();
         let outputs = self.state.run(inputs).map_err(inference);
         vector_state::clear_upper_halves();
-        let mut outputs = outputs?;
+        let mut outputs: Vec<Option<TValue>> = outputs?.into_iter().map(Some).collect();
         let mut take = |slot: usize| {
             outputs
                 .get_mut(slot)
-                .map(|v| std::mem::replace(v, normals.clone()))
+                .and_then(Option::take)
                 .ok_or_else(|| Error::Inference(format!("missing output {slot}")))
         };
         let [d, k] = self.index;

@@ -31,7 +31,7 @@ use liftfeat_core::view::GridSize;
 use liftfeat_core::{CELL, NORMAL_CHANNELS};
 use rayon::ThreadPool;
 
-use super::conv3x3::{split_rows, Isa, Layout, PackedConv, Pass, PAIR};
+use super::conv3x3::{split_rows, Isa, Layout, PackedConv, Pass, BORDER, PAIR};
 pub(crate) use graph::{find, input_shape, output_shape, split, HeadWeights};
 use upsample::upsample;
 
@@ -56,8 +56,9 @@ pub(crate) struct NormalHead {
     weights: Arc<HeadWeights>,
     input: GridSize,
     steps: [StepMaps; STEPS],
-    /// One buffer per step's `cat` map.
-    cats: [Vec<f32>; STEPS],
+    /// The `cat` map of the step running: one buffer for all three, as
+    /// long as the largest (each is dead once its step is done).
+    cat: Vec<f32>,
     /// Outputs of the first two steps (the last writes the normals).
     outs: [Vec<f32>; STEPS - 1],
 }
@@ -97,7 +98,7 @@ impl NormalHead {
         Some(Self {
             weights,
             input,
-            cats: steps.each_ref().map(|s| vec![0.0; s.cat.len()]),
+            cat: vec![0.0; cat_len(&steps)],
             outs: [vec![0.0; steps[0].out.len()], vec![0.0; steps[1].out.len()]],
             steps,
         })
@@ -109,7 +110,7 @@ impl NormalHead {
             weights: Arc::clone(&self.weights),
             input: self.input,
             steps: self.steps.each_ref().map(|s| StepMaps { ..*s }),
-            cats: self.cats.each_ref().map(|c| vec![0.0; c.len()]),
+            cat: vec![0.0; self.cat.len()],
             outs: self.outs.each_ref().map(|o| vec![0.0; o.len()]),
         }
     }
@@ -134,8 +135,11 @@ impl NormalHead {
         let dsts: [*mut f32; STEPS] =
             [out_a.as_mut_ptr(), out_b.as_mut_ptr(), normals.as_mut_ptr()];
         let mut src: &[f32] = features;
-        for (s, (maps, cat)) in self.steps.iter().zip(&mut self.cats).enumerate() {
+        for (s, maps) in self.steps.iter().enumerate() {
             let [up, conv] = [&self.weights.layers[2 * s], &self.weights.layers[2 * s + 1]];
+            let cat = &mut self.cat[..maps.cat.len()];
+            // The last step's values lie where this layout keeps its border.
+            zero_border(cat, &maps.cat);
             let step = Step {
                 maps,
                 up,
@@ -151,6 +155,31 @@ impl NormalHead {
             src = unsafe { std::slice::from_raw_parts(dsts[s], maps.out.len()) };
         }
         normalise(normals, self.weights.epsilon, pool);
+    }
+}
+
+/// Floats of the largest `cat` map.
+fn cat_len(steps: &[StepMaps]) -> usize {
+    steps.iter().map(|s| s.cat.len()).max().unwrap_or(0)
+}
+
+/// Zeroes the border of every channel of a padded map: its top and bottom
+/// rows, and the column on each side of every row.
+fn zero_border(map: &mut [f32], layout: &Layout) {
+    let edge = BORDER as isize;
+    let (h, w) = (layout.height as isize, layout.width as isize);
+    let row = layout.width + 2 * BORDER;
+    for c in 0..layout.channels {
+        for y in (-edge..0).chain(h..h + edge) {
+            let at = layout.index(c, y, -edge);
+            map[at..at + row].fill(0.0);
+        }
+        for y in 0..h {
+            let left = layout.index(c, y, -edge);
+            map[left..left + BORDER].fill(0.0);
+            let right = layout.index(c, y, w);
+            map[right..right + BORDER].fill(0.0);
+        }
     }
 }
 
