@@ -110,7 +110,8 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
             if runs.is_none() {
                 return Err(refused("the native stem cannot run this input size"));
             }
-            (cut_stem(model, outlet, config)?, stem::to_bytes(&weights))
+            let shape = weights.output_shape(config.input);
+            (cut_stem(model, outlet, shape)?, stem::to_bytes(&weights))
         }
         None => (model, Vec::new()),
     };

@@ -170,20 +170,21 @@ fn split_stem(
         return Ok((model, None));
     };
     match Stem::new(Arc::new(weights), config.input) {
-        Some(native) => Ok((cut_stem(model, outlet, config)?, Some(native))),
+        Some(native) => {
+            let shape = native.output_shape();
+            Ok((cut_stem(model, outlet, shape)?, Some(native)))
+        }
         None => Ok((model, None)),
     }
 }
 
-/// `model` starting at `outlet`, the stem's output.
+/// `model` starting at `outlet`, the stem's output of `shape`.
 pub(super) fn cut_stem(
     model: InferenceModel,
     outlet: tract_onnx::prelude::OutletId,
-    config: &ModelConfig,
+    shape: [usize; 4],
 ) -> Result<InferenceModel> {
-    unwind_to_error("cutting the stem", || {
-        stem::cut(model, outlet, config.input)
-    })
+    unwind_to_error("cutting the stem", || stem::cut(model, outlet, shape))
 }
 
 /// The checked protobuf of ONNX `bytes` and tract's graph of it.

@@ -63,11 +63,19 @@ fn a_stem_tensor_read_outside_the_stem_leaves_the_graph_to_tract() {
     let input = f.f32("left/input").data;
     let mut tract = Model::from_path(f.model_path(), config(&f).with_native_stem(false)).unwrap();
     let want = all_outputs(&mut tract, &input);
-    // conv1a's ReLU inside the stem, and the stem's own output.
-    for tensor in ["/Relu_output_0", "/MaxPool_1_output_0"] {
-        let mut model =
-            Model::from_bytes(&with_output(&f.model_path(), tensor), config(&f)).unwrap();
-        assert!(!model.native_stem(), "{tensor} is a graph output");
+    // conv1a's ReLU inside the stem, and the second stage's output (which
+    // the stem needs): tract alone. conv3a's ReLU, and the third stage's
+    // output: a two-stage stem.
+    let cases = [
+        ("/Relu_output_0", false),
+        ("/MaxPool_1_output_0", false),
+        ("/Relu_4_output_0", true),
+        ("/MaxPool_2_output_0", true),
+    ];
+    for (tensor, native) in cases {
+        let bytes = with_output(&f.model_path(), tensor);
+        let mut model = Model::from_bytes(&bytes, config(&f)).unwrap();
+        assert_eq!(model.native_stem(), native && kernel_here(), "{tensor}");
         let d = max_diff(&all_outputs(&mut model, &input), &want);
         assert!(d <= TOLERANCE, "{tensor}: {d}");
     }

@@ -9,8 +9,6 @@ use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractR
 
 use super::super::conv3x3::{Layout, PackedConv, TAPS};
 use super::super::graph_const::constant;
-use super::output_shape;
-use super::CHANNELS;
 use crate::model::INPUT_NAME;
 
 /// ONNX's default InstanceNormalization epsilon.
@@ -20,32 +18,30 @@ const KERNEL: i64 = 3;
 /// Side and stride of its poolings.
 const POOL: i64 = 2;
 
-/// The steps of the stem, in graph order.
+/// The steps of one stage of the stem, in graph order: conv, ReLU, conv,
+/// ReLU, 2x2 max pool (MODEL.md §2).
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Step {
-    /// A 3x3 convolution, stride 1, padding 1, from this many channels.
+    /// A 3x3 convolution, stride 1, padding 1: the stage's first or second.
     Conv(usize),
     Relu,
     MaxPool,
 }
 
-/// conv1a, conv1b, pool, conv2a, conv2b, pool (MODEL.md §2).
-const CHAIN: [Step; 10] = [
+/// One stage.
+const STAGE: [Step; 5] = [
+    Step::Conv(0),
+    Step::Relu,
     Step::Conv(1),
-    Step::Relu,
-    Step::Conv(CHANNELS),
-    Step::Relu,
-    Step::MaxPool,
-    Step::Conv(CHANNELS),
-    Step::Relu,
-    Step::Conv(CHANNELS),
     Step::Relu,
     Step::MaxPool,
 ];
-/// Convolutions in [`CHAIN`].
-pub(crate) const CONVS: usize = 4;
-/// Input channels of each convolution in [`CHAIN`].
-pub(crate) const LAYER_INPUTS: [usize; CONVS] = [1, CHANNELS, CHANNELS, CHANNELS];
+/// Input and output channels of stages 1-3 (conv1, conv2, conv3).
+pub(crate) const STAGES: [(usize, usize); 3] = [(1, 24), (24, 24), (24, 64)];
+/// Stages a graph's stem must have; the next one is taken where it matches.
+pub(crate) const REQUIRED_STAGES: usize = 2;
+/// Convolutions per stage.
+pub(crate) const STAGE_CONVS: usize = 2;
 
 /// The graph's input normalisation: `(x - mean) / sqrt(var + eps) * scale + bias`
 /// over the whole image.
@@ -97,13 +93,29 @@ impl InstanceNorm {
 pub(crate) struct StemWeights {
     /// The input normalisation.
     pub norm: InstanceNorm,
-    /// conv1a, conv1b, conv2a, conv2b.
-    pub layers: [PackedConv; CONVS],
+    /// conv1a, conv1b, conv2a, conv2b, and conv3a, conv3b where the stem
+    /// has its third stage.
+    pub layers: Vec<PackedConv>,
+}
+
+impl StemWeights {
+    /// Stages: two or three.
+    pub fn stages(&self) -> usize {
+        self.layers.len() / STAGE_CONVS
+    }
+
+    /// Shape of the stem's output for network input `input`.
+    pub fn output_shape(&self, input: GridSize) -> [usize; 4] {
+        let scale = 1 << self.stages();
+        let channels = self.layers.last().map_or(0, |l| l.outputs);
+        [1, channels, input.height / scale, input.width / scale]
+    }
 }
 
 /// The stem's weights and the graph tensor it produces, if the graph
-/// starts with the chain of [`CHAIN`] and nothing else reads its inner
-/// tensors; `None` otherwise (tract then runs the whole graph).
+/// starts with the input normalisation and [`REQUIRED_STAGES`] or more of
+/// [`STAGES`], and nothing else reads their inner tensors; `None`
+/// otherwise (tract then runs the whole graph).
 pub(crate) fn find(
     proto: &pb::ModelProto,
     model: &InferenceModel,
@@ -125,31 +137,46 @@ pub(crate) fn find(
     let norm_node = sole_reader(INPUT_NAME)?;
     let norm = instance_norm(norm_node, model)?;
     let mut tensor = norm_node.output[0].as_str();
-    let mut layers = Vec::with_capacity(CONVS);
-    for step in CHAIN {
-        let node = sole_reader(tensor)?;
-        match step {
-            Step::Conv(inputs) => layers.push(conv(node, inputs, model)?),
-            Step::Relu => (node.op_type == "Relu").then_some(())?,
-            Step::MaxPool => max_pool(node)?,
+    let mut layers = Vec::with_capacity(STAGES.len() * STAGE_CONVS);
+    for (s, &(inputs, channels)) in STAGES.iter().enumerate() {
+        // One stage from `tensor`: its two convolutions and its output.
+        let stage = || -> Option<([PackedConv; STAGE_CONVS], &str)> {
+            let mut convs = Vec::with_capacity(STAGE_CONVS);
+            let mut at = tensor;
+            for step in STAGE {
+                let node = sole_reader(at)?;
+                match step {
+                    Step::Conv(k) => {
+                        let from = if k == 0 { inputs } else { channels };
+                        convs.push(conv(node, from, channels, model)?);
+                    }
+                    Step::Relu => (node.op_type == "Relu").then_some(())?,
+                    Step::MaxPool => max_pool(node)?,
+                }
+                at = node.output[0].as_str();
+            }
+            Some((convs.try_into().ok()?, at))
+        };
+        match stage() {
+            Some((convs, end)) if !outputs.contains(&end) => {
+                layers.extend(convs);
+                tensor = end;
+            }
+            _ if s >= REQUIRED_STAGES => break,
+            _ => return None,
         }
-        tensor = node.output[0].as_str();
-    }
-    if outputs.contains(&tensor) {
-        return None;
     }
     let cut = model.find_outlet_label(tensor)?;
-    let layers: [PackedConv; CONVS] = layers.try_into().ok()?;
     Some((StemWeights { norm, layers }, cut))
 }
 
-/// `model` with `cut` (the stem's output) as its only input, for `input`.
+/// `model` with `cut` (the stem's output, of `shape`) as its only input.
 pub(crate) fn cut(
     mut model: InferenceModel,
     cut: OutletId,
-    input: GridSize,
+    shape: [usize; 4],
 ) -> TractResult<InferenceModel> {
-    let fact = InferenceFact::dt_shape(f32::datum_type(), output_shape(input));
+    let fact = InferenceFact::dt_shape(f32::datum_type(), shape);
     let source = model.add_source("stem", fact)?;
     for inlet in model.outlet_successors(cut).to_vec() {
         model.add_edge(source, inlet)?;
@@ -175,8 +202,14 @@ fn instance_norm(node: &pb::NodeProto, model: &InferenceModel) -> Option<Instanc
     })
 }
 
-/// A 3x3 convolution, stride 1, padding 1, `inputs -> 24` channels, with bias.
-fn conv(node: &pb::NodeProto, inputs: usize, model: &InferenceModel) -> Option<PackedConv> {
+/// A 3x3 convolution, stride 1, padding 1, `inputs -> outputs` channels,
+/// with bias.
+fn conv(
+    node: &pb::NodeProto,
+    inputs: usize,
+    outputs: usize,
+    model: &InferenceModel,
+) -> Option<PackedConv> {
     if node.op_type != "Conv" || node.input.len() != 3 {
         return None;
     }
@@ -193,10 +226,10 @@ fn conv(node: &pb::NodeProto, inputs: usize, model: &InferenceModel) -> Option<P
         return None;
     }
     let side = KERNEL as usize;
-    let weights = constant(model, &node.input[1], &[CHANNELS, inputs, side, side])?;
-    let bias = constant(model, &node.input[2], &[CHANNELS])?;
-    debug_assert_eq!(weights.len(), CHANNELS * inputs * TAPS);
-    PackedConv::new(inputs, CHANNELS, &weights, &bias)
+    let weights = constant(model, &node.input[1], &[outputs, inputs, side, side])?;
+    let bias = constant(model, &node.input[2], &[outputs])?;
+    debug_assert_eq!(weights.len(), outputs * inputs * TAPS);
+    PackedConv::new(inputs, outputs, &weights, &bias)
 }
 
 /// A 2x2 max pool, stride 2, no padding.

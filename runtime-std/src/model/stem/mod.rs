@@ -33,12 +33,9 @@ use rayon::ThreadPool;
 
 use super::conv3x3::{Activation, Isa, Layout, PackedConv, Pass, BORDER, PAIR};
 pub(crate) use file::{from_bytes, to_bytes};
+use graph::STAGE_CONVS;
 pub(crate) use graph::{cut, find, StemWeights};
 
-/// Channels of every stem layer after the first (MODEL.md §2, stages 1-2).
-pub(crate) const CHANNELS: usize = 24;
-/// Resolution divisor at the stem's output (two 2x2 poolings).
-pub(crate) const OUTPUT_SCALE: usize = 4;
 /// Row pairs of a stage's output per band of its first convolution's map.
 const BAND_PAIRS: usize = 4;
 /// Rows of a band: two per pair and one more on each side.
@@ -48,15 +45,17 @@ const BAND_ROWS: usize = PAIR * BAND_PAIRS + 2;
 #[derive(Debug)]
 pub(crate) struct Stem {
     weights: Arc<StemWeights>,
-    isa: Isa,
+    /// Kernel family of each stage, for its input width.
+    isas: Vec<Isa>,
     input: GridSize,
     /// Normalised image, one channel, with border.
     normed: Vec<f32>,
-    /// One band per thread for conv1a, and one for conv2a: each stage
-    /// has its own, whose zero border columns no other layout overwrites.
-    bands: [Vec<Vec<f32>>; 2],
-    /// Pooled conv1b output, half resolution, with border.
-    half: Vec<f32>,
+    /// Per stage, one band per thread for its first convolution: each
+    /// stage has its own, whose zero border columns no other layout
+    /// overwrites.
+    bands: Vec<Vec<Vec<f32>>>,
+    /// Pooled outputs of every stage but the last, with border.
+    maps: Vec<Vec<f32>>,
 }
 
 impl Stem {
@@ -77,18 +76,22 @@ impl Stem {
 
     fn with_isa(weights: Arc<StemWeights>, input: GridSize, isa: Isa) -> Option<Self> {
         let GridSize { height, width } = input;
-        let even = height.is_multiple_of(OUTPUT_SCALE) && width.is_multiple_of(OUTPUT_SCALE);
-        if !even || !(width / 2).is_multiple_of(isa.width_multiple()) {
+        let scale = 1 << weights.stages();
+        if !height.is_multiple_of(scale) || !width.is_multiple_of(scale) {
             return None;
         }
-        let Layouts { normed, half, .. } = Layouts::new(input);
+        // Stage s reads a map `width >> s` wide.
+        let isas = (0..weights.stages())
+            .map(|s| isa.for_width(width >> s))
+            .collect::<Option<Vec<Isa>>>()?;
+        let l = Layouts::new(&weights, input);
         Some(Self {
-            weights,
-            isa,
+            isas,
             input,
-            normed: vec![0.0; normed.len()],
-            bands: [Vec::new(), Vec::new()],
-            half: vec![0.0; half.len()],
+            normed: vec![0.0; l.normed.len()],
+            bands: vec![Vec::new(); weights.stages()],
+            maps: l.maps.iter().map(|m| vec![0.0; m.len()]).collect(),
+            weights,
         })
     }
 
@@ -96,17 +99,18 @@ impl Stem {
     pub fn fork(&self) -> Self {
         Self {
             weights: Arc::clone(&self.weights),
-            isa: self.isa,
+            isas: self.isas.clone(),
             input: self.input,
             normed: vec![0.0; self.normed.len()],
-            bands: [Vec::new(), Vec::new()],
-            half: vec![0.0; self.half.len()],
+            bands: vec![Vec::new(); self.bands.len()],
+            maps: self.maps.iter().map(|m| vec![0.0; m.len()]).collect(),
         }
     }
 
-    /// Shape of the stem's output tensor (`1 x 24 x H/4 x W/4`).
+    /// Shape of the stem's output tensor (`1 x C x H/4 x W/4` for two
+    /// stages, `H/8 x W/8` for three).
     pub fn output_shape(&self) -> [usize; 4] {
-        output_shape(self.input)
+        self.weights.output_shape(self.input)
     }
 
     /// Runs the stem on a `H x W` network input into `out`, a dense
@@ -114,38 +118,36 @@ impl Stem {
     /// calling thread).
     pub fn run(&mut self, image: &[f32], out: &mut [f32], pool: Option<&ThreadPool>) {
         let workers = pool.map_or(1, |p| p.current_num_threads().max(1));
-        let widths = [self.input.width, self.input.width / 2];
-        for (set, width) in self.bands.iter_mut().zip(widths) {
+        let l = Layouts::new(&self.weights, self.input);
+        for (set, band) in self.bands.iter_mut().zip(&l.bands) {
             // Zeroed once: the kernels never write a band's border columns.
-            set.resize_with(workers, || vec![0.0; band_layout(width).len()]);
+            set.resize_with(workers, || vec![0.0; band.len()]);
         }
-        let l = Layouts::new(self.input);
         debug_assert_eq!(image.len(), self.input.height * self.input.width);
         debug_assert_eq!(out.len(), l.out.len());
         self.weights.norm.apply(image, &mut self.normed, &l.normed);
-        let [c1a, c1b, c2a, c2b] = &self.weights.layers;
-        let stage1 = Stage {
-            isa: self.isa,
-            first: c1a,
-            second: c1b,
-            src: self.normed.as_ptr(),
-            sl: &l.normed,
-            bl: &band_layout(self.input.width),
-            dst: self.half.as_mut_ptr(),
-            dl: &l.half,
-        };
-        stage1.run_on(&mut self.bands[0], pool);
-        let stage2 = Stage {
-            isa: self.isa,
-            first: c2a,
-            second: c2b,
-            src: self.half.as_ptr(),
-            sl: &l.half,
-            bl: &band_layout(self.input.width / 2),
-            dst: out.as_mut_ptr(),
-            dl: &l.out,
-        };
-        stage2.run_on(&mut self.bands[1], pool);
+        let stages = self.weights.stages();
+        for s in 0..stages {
+            let (src, sl) = match s {
+                0 => (self.normed.as_ptr(), &l.normed),
+                _ => (self.maps[s - 1].as_ptr(), &l.maps[s - 1]),
+            };
+            let (dst, dl) = match self.maps.get_mut(s) {
+                Some(map) => (map.as_mut_ptr(), &l.maps[s]),
+                None => (out.as_mut_ptr(), &l.out),
+            };
+            let stage = Stage {
+                isa: self.isas[s],
+                first: &self.weights.layers[STAGE_CONVS * s],
+                second: &self.weights.layers[STAGE_CONVS * s + 1],
+                src,
+                sl,
+                bl: &l.bands[s],
+                dst,
+                dl,
+            };
+            stage.run_on(&mut self.bands[s], pool);
+        }
     }
 }
 
@@ -278,38 +280,33 @@ fn zero_row(band: &mut [f32], layout: &Layout, y: isize) {
     }
 }
 
-/// Layout of a band of a map `width` wide.
-fn band_layout(width: usize) -> Layout {
-    Layout::padded(CHANNELS, BAND_ROWS, width)
-}
-
-/// The maps the stem keeps whole.
+/// The maps of a stem, for one input size.
 struct Layouts {
     /// The normalised input.
     normed: Layout,
-    /// Stage 1's output, stage 2's input.
-    half: Layout,
+    /// The pooled output of each stage but the last (the next one's input).
+    maps: Vec<Layout>,
+    /// The band of each stage's first convolution.
+    bands: Vec<Layout>,
     /// The stem's output (dense, as tract takes it).
     out: Layout,
 }
 
 impl Layouts {
-    fn new(input: GridSize) -> Self {
+    fn new(weights: &StemWeights, input: GridSize) -> Self {
         let GridSize { height, width } = input;
+        let stages = weights.stages();
+        let channels = |s: usize| weights.layers[STAGE_CONVS * s].outputs;
+        let [_, c, oh, ow] = weights.output_shape(input);
         Self {
             normed: Layout::padded(1, height, width),
-            half: Layout::padded(CHANNELS, height / 2, width / 2),
-            out: Layout::dense(CHANNELS, height / OUTPUT_SCALE, width / OUTPUT_SCALE),
+            maps: (0..stages.saturating_sub(1))
+                .map(|s| Layout::padded(channels(s), height >> (s + 1), width >> (s + 1)))
+                .collect(),
+            bands: (0..stages)
+                .map(|s| Layout::padded(channels(s), BAND_ROWS, width >> s))
+                .collect(),
+            out: Layout::dense(c, oh, ow),
         }
     }
-}
-
-/// Shape of the stem's output for `input`.
-pub(crate) fn output_shape(input: GridSize) -> [usize; 4] {
-    [
-        1,
-        CHANNELS,
-        input.height / OUTPUT_SCALE,
-        input.width / OUTPUT_SCALE,
-    ]
 }

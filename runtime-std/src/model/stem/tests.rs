@@ -8,11 +8,16 @@ use liftfeat_core::view::GridSize;
 
 use super::super::conv3x3::tests::{families, noise, random_conv, TOLERANCE};
 use super::super::conv3x3::{scalar, Activation, Isa, Layout, PAIR};
-use super::graph::{InstanceNorm, StemWeights, LAYER_INPUTS};
-use super::{file, output_shape, Stem, CHANNELS};
+use super::graph::{InstanceNorm, StemWeights, STAGES};
+use super::{file, Stem};
 
-fn random_weights(seed: &mut u32) -> StemWeights {
-    let layers = LAYER_INPUTS.map(|inputs| random_conv(inputs, CHANNELS, seed));
+/// A stem of `stages` stages with random weights.
+fn random_weights(stages: usize, seed: &mut u32) -> StemWeights {
+    let layers = STAGES[..stages]
+        .iter()
+        .flat_map(|&(i, c)| [(i, c), (c, c)])
+        .map(|(i, o)| random_conv(i, o, seed))
+        .collect();
     StemWeights {
         norm: InstanceNorm::new(1e-5, 1.25, -0.5),
         layers,
@@ -23,13 +28,14 @@ fn random_weights(seed: &mut u32) -> StemWeights {
 /// bands, no threads.
 fn whole_maps(weights: &StemWeights, input: GridSize, image: &[f32]) -> Vec<f32> {
     let GridSize { height, width } = input;
-    let maps = [
-        Layout::padded(1, height, width),
-        Layout::padded(CHANNELS, height, width),
-        Layout::padded(CHANNELS, height / 2, width / 2),
-        Layout::padded(CHANNELS, height / 2, width / 2),
-        Layout::dense(CHANNELS, height / 4, width / 4),
-    ];
+    let mut maps = vec![Layout::padded(1, height, width)];
+    for (k, conv) in weights.layers.iter().enumerate() {
+        // Each stage's two maps, the second pooled.
+        let s = k / 2 + k % 2;
+        maps.push(Layout::padded(conv.outputs, height >> s, width >> s));
+    }
+    let last = maps.pop().expect("maps");
+    maps.push(Layout::dense(last.channels, last.height, last.width));
     let mut bufs: Vec<Vec<f32>> = maps.iter().map(|l| vec![0.0; l.len()]).collect();
     weights.norm.apply(image, &mut bufs[0], &maps[0]);
     for (k, conv) in weights.layers.iter().enumerate() {
@@ -72,13 +78,22 @@ fn normalisation_gives_zero_mean_and_unit_variance() {
 
 #[test]
 fn every_kernel_runs_the_whole_stem_as_the_scalar_one() {
+    for stages in [2, 3] {
+        // At 96 wide the third stage's input (24 wide) is no multiple of
+        // 16: AVX-512 CPUs run that stage on AVX2.
+        for width in [64, 96] {
+            whole_stem(stages, GridSize::new(32, width));
+        }
+    }
+}
+
+fn whole_stem(stages: usize, input: GridSize) {
     let mut seed = 7;
-    let weights = Arc::new(random_weights(&mut seed));
-    let input = GridSize::new(32, 64);
+    let weights = Arc::new(random_weights(stages, &mut seed));
     let image: Vec<f32> = (0..input.height * input.width)
         .map(|_| noise(&mut seed) + 0.5)
         .collect();
-    let len = output_shape(input).iter().product();
+    let len = weights.output_shape(input).iter().product();
     let want = whole_maps(&weights, input, &image);
     assert_eq!(want.len(), len);
     let scale = want.iter().fold(0.0f32, |a, &v| a.max(v.abs()));
@@ -105,7 +120,7 @@ fn every_kernel_runs_the_whole_stem_as_the_scalar_one() {
             let relative = worst / scale;
             assert!(
                 relative <= TOLERANCE,
-                "{isa:?}, {threads} threads: off by {worst} of {scale}"
+                "{isa:?}, {stages} stages, {input:?}, {threads} threads: off by {worst} of {scale}"
             );
         }
     }
@@ -113,7 +128,7 @@ fn every_kernel_runs_the_whole_stem_as_the_scalar_one() {
 
 #[test]
 fn sizes_the_kernels_cannot_tile_are_refused() {
-    let weights = Arc::new(random_weights(&mut 3));
+    let weights = Arc::new(random_weights(2, &mut 3));
     // Half width 20 is no multiple of 8; height 30 is no multiple of 4.
     for (height, width) in [(32, 40), (30, 64)] {
         let input = GridSize::new(height, width);
@@ -126,9 +141,52 @@ fn sizes_the_kernels_cannot_tile_are_refused() {
 
 #[test]
 fn weights_survive_their_bytes() {
-    let weights = random_weights(&mut 11);
-    let bytes = file::to_bytes(&weights);
-    assert_eq!(file::from_bytes(&bytes), Some(weights));
-    assert_eq!(file::from_bytes(&bytes[1..]), None);
+    for stages in [2, 3] {
+        let weights = random_weights(stages, &mut 11);
+        let bytes = file::to_bytes(&weights);
+        assert_eq!(file::from_bytes(&bytes), Some(weights));
+        assert_eq!(file::from_bytes(&bytes[1..]), None);
+    }
     assert_eq!(file::from_bytes(&[]), None);
+}
+
+/// The seeded parity fixture's graph and tract's model of it.
+fn seeded() -> (
+    tract_onnx::pb::ModelProto,
+    tract_onnx::prelude::InferenceModel,
+) {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/data/parity/seeded/liftfeat_seeded_128x160.onnx"
+    );
+    let bytes = std::fs::read(path).expect("the seeded fixture");
+    super::super::load::parse(&bytes).expect("parses")
+}
+
+/// `proto` with `tensor` added as a graph output.
+fn with_output(proto: &tract_onnx::pb::ModelProto, tensor: &str) -> tract_onnx::pb::ModelProto {
+    let mut out = proto.clone();
+    let graph = out.graph.as_mut().expect("graph");
+    graph.output.push(tract_onnx::pb::ValueInfoProto {
+        name: tensor.into(),
+        ..Default::default()
+    });
+    out
+}
+
+#[test]
+fn the_third_stage_is_taken_where_nothing_else_reads_into_it() {
+    let (proto, model) = seeded();
+    let stages = |p: &tract_onnx::pb::ModelProto| super::find(p, &model).map(|(w, _)| w.stages());
+    assert_eq!(stages(&proto), Some(3));
+    // conv3a's ReLU, or the third stage's output, read as a graph output:
+    // the stem stops after two stages.
+    for tensor in ["/Relu_4_output_0", "/MaxPool_2_output_0"] {
+        assert_eq!(stages(&with_output(&proto, tensor)), Some(2), "{tensor}");
+    }
+    // The second stage's output read elsewhere: no stem at all.
+    assert_eq!(stages(&with_output(&proto, "/MaxPool_1_output_0")), None);
+    let (weights, _) = super::find(&proto, &model).expect("stem");
+    let shape = weights.output_shape(GridSize::new(128, 160));
+    assert_eq!(shape, [1, 64, 16, 20]);
 }
