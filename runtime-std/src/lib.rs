@@ -23,7 +23,7 @@
 //! | [`error`] | the one [`Error`] type |
 //! | [`image`], [`image_view`], [`to_view`] | decoding with a size limit; borrowed gray / RGB / RGBA buffers |
 //! | [`preprocess`] | gray conversion, padding, resize mode (MODEL.md §1) |
-//! | [`model`] | tract: load, pin the input size, check shapes, optimise, run; the native stem and normal head (the first two stages and the normal head on our SIMD 3x3 kernels) |
+//! | [`model`] | tract: load, pin the input size, check shapes, optimise, run; the native stem and normal head (the first three stages and the normal head on our SIMD 3x3 kernels) |
 //! | `postprocess` | calls into `liftfeat-core`: detection, sampling, quantization |
 //! | [`extract`], [`features`] | the pipeline and its output |
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |

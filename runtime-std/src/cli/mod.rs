@@ -82,7 +82,7 @@ pub struct CommonArgs {
     /// Largest accepted image, in pixels.
     #[arg(long, default_value_t = DEFAULT_MAX_PIXELS)]
     max_pixels: usize,
-    /// Leave the network's first two stages to tract instead of liftfeat's
+    /// Leave the network's first stages to tract instead of liftfeat's
     /// SIMD kernels (the native stem; same outputs up to rounding).
     #[arg(long)]
     no_native_stem: bool,

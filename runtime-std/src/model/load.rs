@@ -67,7 +67,7 @@ pub(super) fn shape_err(
 }
 
 /// Parses, checks and optimises `bytes` for the input size in `config`.
-/// With `config.native_stem`, the graph's first two stages run natively
+/// With `config.native_stem`, the graph's first stages run natively
 /// when they match ([`stem::find`]) and this CPU has a kernel; with
 /// `config.native_normals`, so does the normal head
 /// ([`normal_head::find`]), between two tract plans.

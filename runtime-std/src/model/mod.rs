@@ -51,7 +51,7 @@ pub struct ModelConfig {
     /// Threads for tract's matrix products and the native layers: 1 = the
     /// calling thread only.
     pub threads: usize,
-    /// Run the network's first two stages with liftfeat's own SIMD kernels
+    /// Run the network's first stages with liftfeat's own SIMD kernels
     /// where the graph and the CPU allow (default); `false` leaves the
     /// whole graph to tract, and [`Model::compile`] then keeps the stem in
     /// the compiled graph. See [`Model::native_stem`].
@@ -266,8 +266,9 @@ impl Model {
         self.config
     }
 
-    /// Whether the network's input normalisation and first two stages run
-    /// natively (liftfeat's kernels) and tract runs the rest. For ONNX
+    /// Whether the network's input normalisation and first stages (two or
+    /// three of MODEL.md §2) run natively (liftfeat's kernels) and tract
+    /// runs the rest. For ONNX
     /// graphs that start with LiftFeat's float stem (not the int8 graphs),
     /// on x86-64 with AVX2 + FMA or AVX-512F and on aarch64, unless
     /// [`ModelConfig::native_stem`] is off. A model compiled with the stem

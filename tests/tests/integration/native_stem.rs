@@ -1,5 +1,5 @@
 //! The native stem (`Model::native_stem`): used only when the graph's first
-//! two stages are exactly LiftFeat's, and then with tract's outputs.
+//! two or three stages are exactly LiftFeat's, and then with tract's outputs.
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 

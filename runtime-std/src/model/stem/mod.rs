@@ -1,17 +1,18 @@
-//! The native stem: the network's input normalisation and its first two
-//! stages (MODEL.md §2: conv1a, conv1b, pool, conv2a, conv2b, pool) run by
-//! our own SIMD kernels ([`super::conv3x3`]), and tract runs the graph from
-//! the second pool on.
+//! The native stem: the network's input normalisation and its first three
+//! stages (MODEL.md §2: conv1a, conv1b, pool, conv2a, conv2b, pool, conv3a,
+//! conv3b, pool) run by our own SIMD kernels ([`super::conv3x3`]), and
+//! tract runs the graph from the third pool on. The third stage is taken
+//! where it matches; the first two are required.
 //!
-//! These four convolutions have only 24 output channels, at full and half
-//! resolution: the matrix-product form tract gives them keeps its wide row
-//! tiles mostly empty, and they took about a third of the network's time
-//! (BENCHMARKS.md, "Native stem"). Here a tile holds two rows by six
+//! The first four convolutions have only 24 output channels, at full and
+//! half resolution: the matrix-product form tract gives them keeps its wide
+//! row tiles mostly empty, and they took about a third of the network's
+//! time (BENCHMARKS.md, "Native stem"). Here a tile holds two rows by six
 //! channels by 8-32 columns in registers over every input channel and tap,
 //! the ReLU and the pooling are applied in the same pass, and no padding
-//! pass is needed: the maps keep a zero border. The maps of conv1a and
-//! conv2a are never held whole: each is made a band of rows at a time, just
-//! before conv1b or conv2b reads it, so the band stays in cache.
+//! pass is needed: the maps keep a zero border. The maps of each stage's
+//! first convolution are never held whole: each is made a band of rows at
+//! a time, just before the second one reads it, so the band stays in cache.
 //!
 //! It is used when the graph starts with exactly that chain
 //! ([`graph::find`]) and the CPU has a kernel (AVX-512F or AVX2 + FMA on
