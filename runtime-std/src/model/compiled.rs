@@ -5,12 +5,17 @@
 //!
 //! File layout: the line [`MAGIC`], then `key value` lines (the format
 //! version, the liftfeat and tract versions that wrote it, the input height
-//! and width, the byte length of the stem section, and the SHA-256 of the
-//! payload), an empty line, and the payload: the stem section, then tract's
-//! NNEF tar of the graph. When the graph starts with LiftFeat's float stem
-//! and `native_stem` is on, the stem's weights are the stem section
-//! (`stem::to_bytes`) and the graph starts after them: such a file always
-//! runs the native stem, with the plain-Rust kernel on CPUs without a SIMD
+//! and width, the byte lengths of the stem section, the head section and
+//! the first graph, and the SHA-256 of the payload), an empty line, and the
+//! payload: the stem section, the head section, then tract's NNEF tar of
+//! the graph, or of the two graphs around the normal head. When the graph
+//! starts with LiftFeat's float stem and `native_stem` is on, the stem's
+//! weights are the stem section (`stem::to_bytes`) and the graph starts
+//! after them; when it has the exported normal head and `native_normals`
+//! is on, the head's weights are the head section
+//! (`normal_head::to_bytes`), and the first graph ends at the head's input
+//! and the second starts from it and the normals. Such a file always runs
+//! these parts natively, with the plain-Rust kernel on CPUs without a SIMD
 //! one. A file is refused when it was
 //! written by another liftfeat or tract version (tract's NNEF extensions are
 //! not a stable format, and a library user's lockfile may pick another tract
@@ -22,22 +27,24 @@ use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use tract_nnef::framework::Nnef;
-use tract_onnx::prelude::{Framework, TypedModel};
+use tract_onnx::prelude::{Framework, InferenceModelExt, TypedModel};
 use tract_onnx::WithOnnx;
 
 use super::integrity::sha256_hex;
 use super::load::{
-    check_outputs, cut_stem, parse, pin_input, runnable, shape_err, typed_checked, unwind_to_error,
-    Loaded,
+    check_head_input, check_named_outputs, check_outputs, cut_stem, parse, pin_input, run_options,
+    runnable, shape_err, typed_checked, unwind_to_error, Loaded, LoadedHead,
 };
+use super::normal_head::{self, NormalHead};
+use super::outputs::OutputIndex;
 use super::stem::{self, Stem};
-use super::ModelConfig;
+use super::{ModelConfig, DESCRIPTORS_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
 
 /// First line of every compiled model.
 pub const MAGIC: &str = "liftfeat compiled model";
 /// Version of this layout.
-const FORMAT_VERSION: &str = "3";
+const FORMAT_VERSION: &str = "4";
 /// The liftfeat version that writes and reads compiled models.
 const PRODUCER: &str = env!("CARGO_PKG_VERSION");
 /// Most header bytes read before the empty line.
@@ -49,6 +56,8 @@ const KEY_TRACT: &str = "tract";
 const KEY_HEIGHT: &str = "height";
 const KEY_WIDTH: &str = "width";
 const KEY_STEM: &str = "stem";
+const KEY_HEAD: &str = "head";
+const KEY_GRAPH: &str = "graph";
 const KEY_DIGEST: &str = "sha256";
 
 /// NNEF graph property in which tract records the version that wrote it.
@@ -115,20 +124,31 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
         }
         None => (model, Vec::new()),
     };
-    let (typed, _) = typed_checked(model, config.input)?;
-    let decluttered = unwind_to_error("decluttering", || typed.into_decluttered())?;
     let nnef = framework();
     let tract = linked_tract(&nnef)?;
+    let head = match config.native_normals {
+        true => head_graphs(&proto, &model, config)?,
+        false => None,
+    };
     let mut payload = stem_bytes.clone();
-    nnef.write_to_tar(&decluttered, &mut payload).map_err(|e| {
-        Error::ModelInvalid(format!(
-            "tract cannot store this graph as NNEF (int8 QDQ graphs, for one, \
-                 cannot be compiled; load their ONNX): {e:#}"
-        ))
-    })?;
+    let (head_len, graph_len) = match head {
+        Some((weights, before, after)) => {
+            let head_bytes = normal_head::to_bytes(&weights);
+            payload.extend_from_slice(&head_bytes);
+            let first = write_graph(&nnef, before, &mut payload)?;
+            write_graph(&nnef, after, &mut payload)?;
+            (head_bytes.len(), first)
+        }
+        None => {
+            let (typed, _) = typed_checked(model, config.input)?;
+            write_graph(&nnef, typed, &mut payload)?;
+            (0, 0)
+        }
+    };
     let header = format!(
         "{MAGIC}\n{KEY_FORMAT} {FORMAT_VERSION}\n{KEY_PRODUCER} {PRODUCER}\n\
-         {KEY_TRACT} {tract}\n{KEY_HEIGHT} {}\n{KEY_WIDTH} {}\n{KEY_STEM} {}\n{KEY_DIGEST} {}\n\n",
+         {KEY_TRACT} {tract}\n{KEY_HEIGHT} {}\n{KEY_WIDTH} {}\n{KEY_STEM} {}\n\
+         {KEY_HEAD} {head_len}\n{KEY_GRAPH} {graph_len}\n{KEY_DIGEST} {}\n\n",
         config.input.height,
         config.input.width,
         stem_bytes.len(),
@@ -139,6 +159,46 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
     Ok(out)
 }
 
+/// The normal head's weights and the typed, checked graphs before and
+/// after it, where the graph has the head and its sizes suit it.
+fn head_graphs(
+    proto: &tract_onnx::pb::ModelProto,
+    model: &tract_onnx::prelude::InferenceModel,
+    config: &ModelConfig,
+) -> Result<Option<(normal_head::HeadWeights, TypedModel, TypedModel)>> {
+    let Some((weights, cut)) = normal_head::find(proto, model) else {
+        return Ok(None);
+    };
+    let Some(native) = NormalHead::new_or_scalar(Arc::new(weights.clone()), config.input) else {
+        return Ok(None);
+    };
+    let channels = weights.input_channels();
+    let graphs = unwind_to_error("splitting the normal head", || {
+        normal_head::split(model, cut, channels, config.input)
+    })?;
+    let Some((before, after)) = graphs else {
+        return Ok(None);
+    };
+    let before = unwind_to_error("type analysis", || before.into_typed())?;
+    check_head_input(&before, native.input_shape())?;
+    let after = unwind_to_error("type analysis", || after.into_typed())?;
+    check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME, LOGITS_NAME])?;
+    Ok(Some((weights, before, after)))
+}
+
+/// Appends `typed`, decluttered, to `out` as an NNEF tar; its byte length.
+fn write_graph(nnef: &Nnef, typed: TypedModel, out: &mut Vec<u8>) -> Result<usize> {
+    let decluttered = unwind_to_error("decluttering", || typed.into_decluttered())?;
+    let start = out.len();
+    nnef.write_to_tar(&decluttered, &mut *out).map_err(|e| {
+        Error::ModelInvalid(format!(
+            "tract cannot store this graph as NNEF (int8 QDQ graphs, for one, \
+                 cannot be compiled; load their ONNX): {e:#}"
+        ))
+    })?;
+    Ok(out.len() - start)
+}
+
 /// The header fields and the payload of a compiled model.
 struct Parts<'b> {
     tract: String,
@@ -146,6 +206,10 @@ struct Parts<'b> {
     width: usize,
     /// Bytes of the stem section at the start of the payload.
     stem: usize,
+    /// Bytes of the head section after it.
+    head: usize,
+    /// Bytes of the first graph, when there is a head section.
+    graph: usize,
     digest: String,
     payload: &'b [u8],
 }
@@ -202,12 +266,16 @@ fn parts(bytes: &[u8]) -> Result<Parts<'_>> {
     let height = side(KEY_HEIGHT, field(KEY_HEIGHT)?)?;
     let width = side(KEY_WIDTH, field(KEY_WIDTH)?)?;
     let stem = side(KEY_STEM, field(KEY_STEM)?)?;
+    let head = side(KEY_HEAD, field(KEY_HEAD)?)?;
+    let graph = side(KEY_GRAPH, field(KEY_GRAPH)?)?;
     let digest = field(KEY_DIGEST)?;
     Ok(Parts {
         tract,
         height,
         width,
         stem,
+        head,
+        graph,
         digest,
         payload: &bytes[end + 2..],
     })
@@ -249,6 +317,12 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         return Err(refused("its stem section is longer than the file"));
     }
     let (stem_bytes, payload) = parts.payload.split_at(parts.stem);
+    if parts.head.saturating_add(parts.graph) > payload.len() {
+        return Err(refused(
+            "its head section and first graph are longer than the file",
+        ));
+    }
+    let (head_bytes, payload) = payload.split_at(parts.head);
     let stem = match stem_bytes.is_empty() {
         true => None,
         false => {
@@ -259,8 +333,48 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
             Some(native)
         }
     };
+    if head_bytes.is_empty() {
+        let model = read_graph(&nnef, linked, payload)?;
+        let t1 = Instant::now();
+        let index = check_outputs(&model, config.input)?;
+        let t2 = Instant::now();
+        let mut model = model;
+        unwind_to_error("optimisation", || model.optimize())?;
+        let mut loaded = runnable(model, index, config.threads, [t0, t1, t2])?;
+        loaded.stem = stem;
+        return Ok(loaded);
+    }
+    let weights = normal_head::from_bytes(head_bytes)
+        .ok_or_else(|| refused("its head section is no normal head's"))?;
+    let native = NormalHead::new_or_scalar(Arc::new(weights), config.input)
+        .ok_or_else(|| refused("the native normal head cannot run this input size"))?;
+    let (first, second) = payload.split_at(parts.graph);
+    let mut before = read_graph(&nnef, linked, first)?;
+    let mut after = read_graph(&nnef, linked, second)?;
+    let t1 = Instant::now();
+    check_head_input(&before, native.input_shape())?;
+    let index = check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME, LOGITS_NAME])?;
+    let t2 = Instant::now();
+    unwind_to_error("optimisation", || before.optimize())?;
+    unwind_to_error("optimisation", || after.optimize())?;
+    let mut loaded = runnable(before, OutputIndex([0, 1, 2]), config.threads, [t0, t1, t2])?;
+    let plan = after
+        .into_runnable_with_options(&run_options(&loaded.pool))
+        .map_err(|e| refused(format!("{e:#}")))?;
+    loaded.timings.optimise = t2.elapsed();
+    loaded.stem = stem;
+    loaded.head = Some(LoadedHead {
+        native,
+        plan,
+        index: [index[0], index[1]],
+    });
+    Ok(loaded)
+}
+
+/// One NNEF graph of the payload, written by the `linked` tract.
+fn read_graph(nnef: &Nnef, linked: &str, bytes: &[u8]) -> Result<TypedModel> {
     let model: TypedModel = unwind_to_error("reading the compiled graph", || {
-        nnef.model_for_read(&mut Cursor::new(payload))
+        nnef.model_for_read(&mut Cursor::new(bytes))
     })
     .map_err(|e| match e {
         Error::ModelInvalid(why) => refused(format!("cannot read its graph: {why}")),
@@ -268,16 +382,8 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     })?;
     // The header is outside the digest: the graph's own record decides.
     match recorded_tract(&model) {
-        Some(v) if v == linked => {}
-        Some(v) => return Err(another_tract(&v, linked)),
-        None => return Err(refused("its graph records no tract version")),
+        Some(v) if v == linked => Ok(model),
+        Some(v) => Err(another_tract(&v, linked)),
+        None => Err(refused("its graph records no tract version")),
     }
-    let t1 = Instant::now();
-    let index = check_outputs(&model, config.input)?;
-    let t2 = Instant::now();
-    let mut model = model;
-    unwind_to_error("optimisation", || model.optimize())?;
-    let mut loaded = runnable(model, index, config.threads, [t0, t1, t2])?;
-    loaded.stem = stem;
-    Ok(loaded)
 }

@@ -137,7 +137,7 @@ fn split_head(
 }
 
 /// Checks that the graph before the head ends in its input.
-fn check_head_input(before: &TypedModel, shape: [usize; 4]) -> Result<()> {
+pub(super) fn check_head_input(before: &TypedModel, shape: [usize; 4]) -> Result<()> {
     let outlets = before.output_outlets().map_err(invalid)?;
     let fact = match outlets {
         [one] => before.outlet_fact(*one).map_err(invalid)?,
@@ -238,7 +238,7 @@ pub(super) fn runnable(
 }
 
 /// tract's run options with the model's pool.
-fn run_options(pool: &Option<Arc<ThreadPool>>) -> RunOptions {
+pub(super) fn run_options(pool: &Option<Arc<ThreadPool>>) -> RunOptions {
     RunOptions {
         executor: pool.clone().map(Executor::MultiThread),
         ..RunOptions::default()
@@ -345,7 +345,11 @@ pub(super) fn check_outputs(model: &TypedModel, input: GridSize) -> Result<Outpu
 
 /// Finds the outputs `wanted` (some of [`OUTPUT_NAMES`], in its order) and
 /// checks their types and shapes; their positions, in the order of `wanted`.
-fn check_named_outputs(model: &TypedModel, input: GridSize, wanted: &[&str]) -> Result<Vec<usize>> {
+pub(super) fn check_named_outputs(
+    model: &TypedModel,
+    input: GridSize,
+    wanted: &[&str],
+) -> Result<Vec<usize>> {
     let outlets = model.output_outlets().map_err(invalid)?;
     let names: Vec<String> = outlets
         .iter()

@@ -57,8 +57,9 @@ pub struct ModelConfig {
     /// the compiled graph. See [`Model::native_stem`].
     pub native_stem: bool,
     /// Run the normal head with liftfeat's own SIMD kernels where the graph
-    /// and the CPU allow (default); `false` leaves it to tract. Compiled
-    /// models always leave it to tract. See [`Model::native_normals`].
+    /// and the CPU allow (default); `false` leaves it to tract, and
+    /// [`Model::compile`] then keeps the head in the compiled graph. See
+    /// [`Model::native_normals`].
     pub native_normals: bool,
 }
 
@@ -225,9 +226,9 @@ impl Model {
     /// decluttering (faster; BENCHMARKS.md, "Compiled models"). The file holds one
     /// input size and is read only by this liftfeat version; its header
     /// carries the SHA-256 of the graph, checked at load. Only float graphs
-    /// compile: tract 0.23 cannot store int8 QDQ graphs as NNEF. A compiled
-    /// model runs the native stem but leaves the normal head to tract
-    /// ([`Model::native_normals`]).
+    /// compile: tract 0.23 cannot store int8 QDQ graphs as NNEF. The file
+    /// carries the native stem and normal head where the graph has them and
+    /// `config` asks for them, and then always runs them.
     ///
     /// # Errors
     /// [`Error::InputSize`] for a bad `config`, otherwise as
@@ -280,9 +281,11 @@ impl Model {
 
     /// Whether the network's normal head runs natively (liftfeat's
     /// kernels) between two tract plans. For ONNX graphs with the normal
-    /// head as LiftFeat's exporter writes it (not the int8 graphs), on
-    /// x86-64 with AVX2 + FMA or AVX-512F and on aarch64, unless
-    /// [`ModelConfig::native_normals`] is off; never for compiled models.
+    /// head as LiftFeat's exporter or PyTorch's plain export writes it (not
+    /// the int8 graphs), on x86-64 with AVX2 + FMA or AVX-512F and on
+    /// aarch64, unless [`ModelConfig::native_normals`] is off. A model
+    /// compiled with the head ([`Model::compile`]) always runs it, in plain
+    /// Rust where the CPU has no SIMD kernel.
     pub fn native_normals(&self) -> bool {
         self.head.is_some()
     }

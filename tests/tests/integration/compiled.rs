@@ -56,9 +56,7 @@ fn same_outputs_as_the_onnx(native: bool) {
     let config = seeded_config(&f).with_native_stem(native);
     let onnx = std::fs::read(f.model_path()).unwrap();
     let compiled = Model::compile(&onnx, config).unwrap();
-    // Compiled models leave the normal head to tract.
-    let onnx_config = config.with_native_normals(false);
-    let mut from_onnx = Model::from_path(f.model_path(), onnx_config).unwrap();
+    let mut from_onnx = Model::from_path(f.model_path(), config).unwrap();
     let mut from_compiled = Model::from_bytes(&compiled, config).unwrap();
     assert_eq!(from_compiled.native_stem(), native);
     assert_eq!(from_onnx.native_stem(), from_compiled.native_stem());
@@ -95,6 +93,35 @@ fn stem_section_of_the_wrong_length_is_refused() {
     assert!(why.contains("stem section has the wrong length"), "{why}");
     let why = invalid_message(
         &with_header_field(&compiled, "stem", &usize::MAX.to_string()),
+        seeded_config(&f),
+    );
+    assert!(why.contains("longer than the file"), "{why}");
+}
+
+/// The byte length of the head section, from the header.
+fn head_len(compiled: &[u8]) -> usize {
+    let header = std::str::from_utf8(&compiled[..payload_start(compiled)]).unwrap();
+    header
+        .lines()
+        .find_map(|l| l.strip_prefix("head "))
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn head_section_of_the_wrong_length_is_refused() {
+    let f = Fixture::seeded();
+    let compiled = compiled_seeded(&f);
+    let head = head_len(&compiled);
+    assert!(head > 0, "the seeded model compiles with its normal head");
+    let why = invalid_message(
+        &with_header_field(&compiled, "head", &(head - 4).to_string()),
+        seeded_config(&f),
+    );
+    assert!(why.contains("no normal head's"), "{why}");
+    let why = invalid_message(
+        &with_header_field(&compiled, "graph", &usize::MAX.to_string()),
         seeded_config(&f),
     );
     assert!(why.contains("longer than the file"), "{why}");
@@ -157,9 +184,12 @@ fn garbage_payload_with_a_matching_digest_is_invalid() {
     let f = Fixture::seeded();
     let compiled = compiled_seeded(&f);
     let start = payload_start(&compiled);
-    // The stem section stays; the graph after it is garbage.
-    let mut payload = compiled[start..start + stem_len(&compiled)].to_vec();
-    payload.extend(b"not a tar archive at all".repeat(40));
+    // The stem and head sections stay; the graphs after them are garbage
+    // of the same length.
+    let sections = stem_len(&compiled) + head_len(&compiled);
+    let mut payload = compiled[start..start + sections].to_vec();
+    let garbage = b"not a tar archive at all".iter().copied().cycle();
+    payload.extend(garbage.take(compiled.len() - start - sections));
     let why = invalid_message(&with_payload(&compiled, &payload), seeded_config(&f));
     assert!(
         why.contains("compiled model: cannot read its graph"),

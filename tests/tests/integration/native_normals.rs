@@ -121,20 +121,25 @@ fn int8_model() -> PathBuf {
 }
 
 #[test]
-fn int8_and_compiled_models_leave_the_head_to_tract() {
-    let f = Fixture::seeded();
+fn int8_models_leave_the_head_to_tract() {
     // The int8 model is exported at VGA.
     let int8 = Model::from_path(int8_model(), ModelConfig::new(480, 640)).unwrap();
     assert!(!int8.native_normals(), "the int8 head is quantised");
+}
+
+#[test]
+fn compiled_models_run_the_head_unless_compiled_without_it() {
+    let f = Fixture::seeded();
     let onnx = std::fs::read(f.model_path()).unwrap();
-    let compiled = Model::compile(&onnx, config(&f)).unwrap();
     let input = f.f32("left/input").data;
-    let mut model = Model::from_bytes(&compiled, config(&f)).unwrap();
-    assert!(!model.native_normals());
-    let mut native = Model::from_path(f.model_path(), config(&f)).unwrap();
-    let (a, b) = (
-        all_outputs(&mut model, &input),
-        all_outputs(&mut native, &input),
-    );
-    assert_close(&a, &b, config(&f), "compiled");
+    let mut want = Model::from_path(f.model_path(), config(&f)).unwrap();
+    let want = all_outputs(&mut want, &input);
+    for native in [true, false] {
+        let c = config(&f).with_native_normals(native);
+        let compiled = Model::compile(&onnx, c).unwrap();
+        // The file decides, not the loading configuration.
+        let mut model = Model::from_bytes(&compiled, config(&f)).unwrap();
+        assert_eq!(model.native_normals(), native);
+        assert_close(&all_outputs(&mut model, &input), &want, c, "compiled");
+    }
 }

@@ -57,8 +57,8 @@ pub(crate) enum Isa {
     /// aarch64 (NEON is part of the base ISA).
     #[cfg(target_arch = "aarch64")]
     Neon,
-    /// Plain Rust, slower than tract: only for compiled models, whose graph
-    /// starts after the stem.
+    /// Plain Rust, slower than tract: only for compiled models, whose
+    /// graphs leave the stem and normal head out.
     Scalar,
 }
 

@@ -19,6 +19,7 @@
 //! Results equal tract's up to the order of the sums.
 #![allow(unsafe_code)]
 
+mod file;
 mod graph;
 mod upsample;
 
@@ -32,6 +33,7 @@ use liftfeat_core::{CELL, NORMAL_CHANNELS};
 use rayon::ThreadPool;
 
 use super::conv3x3::{split_rows, Isa, Layout, PackedConv, Pass, BORDER, PAIR};
+pub(crate) use file::{from_bytes, to_bytes};
 pub(crate) use graph::{find, input_shape, output_shape, split, HeadWeights};
 use upsample::upsample;
 
@@ -68,6 +70,14 @@ impl NormalHead {
     /// kernel for one of its map widths.
     pub fn new(weights: Arc<HeadWeights>, input: GridSize) -> Option<Self> {
         Self::with_isa(weights, input, Isa::detect()?)
+    }
+
+    /// As [`NormalHead::new`], with the plain-Rust kernel where this CPU
+    /// has no SIMD one for a map width; `None` only if the input size does
+    /// not suit the head.
+    pub fn new_or_scalar(weights: Arc<HeadWeights>, input: GridSize) -> Option<Self> {
+        let simd = Isa::detect().and_then(|isa| Self::with_isa(weights.clone(), input, isa));
+        simd.or_else(|| Self::with_isa(weights, input, Isa::Scalar))
     }
 
     fn with_isa(weights: Arc<HeadWeights>, input: GridSize, isa: Isa) -> Option<Self> {
