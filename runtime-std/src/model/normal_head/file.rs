@@ -59,9 +59,15 @@ pub(crate) fn to_bytes(weights: &HeadWeights) -> Vec<u8> {
 /// Weights from [`to_bytes`]; `None` for bytes that are no head's.
 pub(crate) fn from_bytes(bytes: &[u8]) -> Option<HeadWeights> {
     let (c, rest) = bytes.split_first_chunk::<WORD>()?;
-    let shapes = shapes(u32::from_le_bytes(*c) as usize)?;
-    let count = 2 + shapes.iter().map(|(i, o)| o * i * TAPS + o).sum::<usize>();
-    if rest.len() != count * WORD {
+    let shapes = shapes(usize::try_from(u32::from_le_bytes(*c)).ok()?)?;
+    // Checked: the channel count is read from the file.
+    let count = shapes.iter().try_fold(2usize, |n, (i, o)| {
+        o.checked_mul(*i)?
+            .checked_mul(TAPS)?
+            .checked_add(*o)?
+            .checked_add(n)
+    })?;
+    if Some(rest.len()) != count.checked_mul(WORD) {
         return None;
     }
     let values: Vec<f32> = rest

@@ -234,3 +234,24 @@ fn a_changed_head_is_not_taken_for_the_exported_one() {
         assert!(graph::find(&p, &model).is_none(), "{what}");
     }
 }
+
+#[test]
+fn weights_survive_their_bytes_and_bad_bytes_are_refused() {
+    let weights = random_head(&mut 13);
+    let bytes = super::to_bytes(&weights);
+    assert_eq!(super::from_bytes(&bytes), Some(weights));
+    assert_eq!(super::from_bytes(&bytes[1..]), None);
+    assert_eq!(super::from_bytes(&bytes[..bytes.len() - 4]), None);
+    assert_eq!(super::from_bytes(&[]), None);
+    // A channel count whose weights no file could hold.
+    let mut huge = u32::MAX.to_le_bytes().to_vec();
+    huge.extend_from_slice(&bytes[4..]);
+    assert_eq!(super::from_bytes(&huge), None);
+    // Too few channels to halve three times, and a slope out of range.
+    let mut few = 2u32.to_le_bytes().to_vec();
+    few.extend_from_slice(&bytes[4..]);
+    assert_eq!(super::from_bytes(&few), None);
+    let mut slope = bytes.clone();
+    slope[4..8].copy_from_slice(&2.0f32.to_le_bytes());
+    assert_eq!(super::from_bytes(&slope), None);
+}
