@@ -32,11 +32,10 @@ use tract_onnx::WithOnnx;
 
 use super::integrity::sha256_hex;
 use super::load::{
-    check_head_input, check_named_outputs, check_outputs, cut_stem, parse, pin_input, run_options,
-    runnable, shape_err, typed_checked, unwind_to_error, Loaded, LoadedHead,
+    check_head_input, check_named_outputs, check_outputs, cut_stem, parse, pin_input, runnable,
+    shape_err, typed_checked, unwind_to_error, with_head, Loaded,
 };
 use super::normal_head::{self, NormalHead};
-use super::outputs::OutputIndex;
 use super::stem::{self, Stem};
 use super::{ModelConfig, DESCRIPTORS_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
@@ -349,25 +348,17 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let native = NormalHead::new_or_scalar(Arc::new(weights), config.input)
         .ok_or_else(|| refused("the native normal head cannot run this input size"))?;
     let (first, second) = payload.split_at(parts.graph);
-    let mut before = read_graph(&nnef, linked, first)?;
-    let mut after = read_graph(&nnef, linked, second)?;
+    let graphs = [
+        read_graph(&nnef, linked, first)?,
+        read_graph(&nnef, linked, second)?,
+    ];
     let t1 = Instant::now();
-    check_head_input(&before, native.input_shape())?;
-    let index = check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME, LOGITS_NAME])?;
-    let t2 = Instant::now();
-    unwind_to_error("optimisation", || before.optimize())?;
-    unwind_to_error("optimisation", || after.optimize())?;
-    let mut loaded = runnable(before, OutputIndex([0, 1, 2]), config.threads, [t0, t1, t2])?;
-    let plan = after
-        .into_runnable_with_options(&run_options(&loaded.pool))
-        .map_err(|e| refused(format!("{e:#}")))?;
-    loaded.timings.optimise = t2.elapsed();
+    let optimise = |mut m: TypedModel| {
+        unwind_to_error("optimisation", || m.optimize())?;
+        Ok(m)
+    };
+    let mut loaded = with_head(native, graphs, config, optimise, [t0, t1])?;
     loaded.stem = stem;
-    loaded.head = Some(LoadedHead {
-        native,
-        plan,
-        index: [index[0], index[1]],
-    });
     Ok(loaded)
 }
 

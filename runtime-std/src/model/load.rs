@@ -94,20 +94,32 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     };
     let t1 = Instant::now();
     let before = unwind_to_error("type analysis", || before.into_typed())?;
-    check_head_input(&before, native.input_shape())?;
     let after = unwind_to_error("type analysis", || after.into_typed())?;
+    let optimise = |m: TypedModel| unwind_to_error("optimisation", || m.into_optimized());
+    let mut loaded = with_head(native, [before, after], config, optimise, [t0, t1])?;
+    loaded.stem = stem;
+    Ok(loaded)
+}
+
+/// The loaded model of the typed graphs before and after a native normal
+/// head: checks them, optimises each with `optimise`, builds their plans.
+/// `marks`: when loading started and when typing did.
+pub(super) fn with_head(
+    native: NormalHead,
+    [before, after]: [TypedModel; 2],
+    config: &ModelConfig,
+    optimise: impl Fn(TypedModel) -> Result<TypedModel>,
+    [t0, t1]: [Instant; 2],
+) -> Result<Loaded> {
+    check_head_input(&before, native.input_shape())?;
     let head_index = check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME, LOGITS_NAME])?;
     let t2 = Instant::now();
-    let before = unwind_to_error("optimisation", || before.into_optimized())?;
-    let after = unwind_to_error("optimisation", || after.into_optimized())?;
-    let index = OutputIndex([0, 1, 2]);
-    let mut loaded = runnable(before, index, config.threads, [t0, t1, t2])?;
-    let options = run_options(&loaded.pool);
+    let (before, after) = (optimise(before)?, optimise(after)?);
+    let mut loaded = runnable(before, OutputIndex([0, 1, 2]), config.threads, [t0, t1, t2])?;
     let plan = after
-        .into_runnable_with_options(&options)
+        .into_runnable_with_options(&run_options(&loaded.pool))
         .map_err(invalid)?;
     loaded.timings.optimise = t2.elapsed();
-    loaded.stem = stem;
     loaded.head = Some(LoadedHead {
         native,
         plan,
@@ -238,7 +250,7 @@ pub(super) fn runnable(
 }
 
 /// tract's run options with the model's pool.
-pub(super) fn run_options(pool: &Option<Arc<ThreadPool>>) -> RunOptions {
+fn run_options(pool: &Option<Arc<ThreadPool>>) -> RunOptions {
     RunOptions {
         executor: pool.clone().map(Executor::MultiThread),
         ..RunOptions::default()

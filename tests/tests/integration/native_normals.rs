@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use liftfeat::{Model, ModelConfig};
 use liftfeat_tests::Fixture;
 
+use crate::support::native::{config, kernel_here, max_diff};
 use crate::support::outputs::{all_outputs, with_output};
 
 /// Largest difference allowed between the native head and tract, per
@@ -19,19 +20,6 @@ const TOLERANCE: f32 = 1e-3;
 /// the head is optimised on its own, and tract's sums then differ by up to
 /// 2e-3 from the whole graph's (both within `parity.rs`'s 1e-2 of PyTorch).
 const LOGIT_TOLERANCE: f32 = 1e-2;
-
-fn config(f: &Fixture) -> ModelConfig {
-    let p = f.manifest.padded_size;
-    ModelConfig::new(p.height, p.width)
-}
-
-fn max_diff(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
-}
 
 /// Fails unless `got` and `want` ([`all_outputs`] of a model with `c`)
 /// agree within the tolerances.
@@ -48,16 +36,6 @@ fn assert_close(got: &[f32], want: &[f32], c: ModelConfig, what: &str) {
         let diff = max_diff(&got[range.clone()], &want[range]);
         assert!(diff <= tol, "{what}: {part} differ by {diff}");
     }
-}
-
-/// Whether this CPU has native kernels.
-fn kernel_here() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::arch::is_x86_feature_detected!("avx512f")
-        || std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma");
-    #[cfg(not(target_arch = "x86_64"))]
-    return cfg!(target_arch = "aarch64");
 }
 
 /// Both parity fixtures: the default model (the exporter's direct form)

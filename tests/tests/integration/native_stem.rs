@@ -3,37 +3,15 @@
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 
-use liftfeat::{Model, ModelConfig};
+use liftfeat::Model;
 use liftfeat_tests::Fixture;
 
+use crate::support::native::{config, kernel_here, max_diff};
 use crate::support::outputs::{all_outputs, with_output};
 
 /// Largest difference allowed between the stem and tract alone, per output
 /// value (both are within 1e-3 of PyTorch: `parity.rs`).
 const TOLERANCE: f32 = 1e-3;
-
-fn config(f: &Fixture) -> ModelConfig {
-    let p = f.manifest.padded_size;
-    ModelConfig::new(p.height, p.width)
-}
-
-fn max_diff(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
-}
-
-/// Whether this CPU has a stem kernel.
-fn kernel_here() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::arch::is_x86_feature_detected!("avx512f")
-        || std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma");
-    #[cfg(not(target_arch = "x86_64"))]
-    return cfg!(target_arch = "aarch64");
-}
 
 #[test]
 fn the_stem_gives_tract_outputs_and_can_be_turned_off() {

@@ -16,6 +16,8 @@ use liftfeat_core::backend::Backend;
 use liftfeat_core::view::Logits;
 use liftfeat_tests::{max_abs_diff, score_diff, Fixture, FixtureBackend};
 
+use crate::support::native::kernel_here;
+
 /// Largest accepted descriptor difference (MODEL.md §5).
 const DESCRIPTOR_TOL: f32 = 1e-4;
 /// Largest accepted difference of scores, normals and similarities computed
@@ -180,19 +182,9 @@ fn fixture_model(f: &Fixture, (stem, normals): Native) -> Model {
         .with_native_stem(stem)
         .with_native_normals(normals);
     let model = Model::from_path(f.model_path(), config).unwrap();
-    assert_eq!(model.native_stem(), stem && native_kernels_here());
-    assert_eq!(model.native_normals(), normals && native_kernels_here());
+    assert_eq!(model.native_stem(), stem && kernel_here());
+    assert_eq!(model.native_normals(), normals && kernel_here());
     model
-}
-
-/// Whether this CPU has native kernels (`Model::native_stem`).
-fn native_kernels_here() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-        || std::arch::is_x86_feature_detected!("avx512f");
-    #[cfg(not(target_arch = "x86_64"))]
-    return cfg!(target_arch = "aarch64");
 }
 
 fn tract_pipeline_from_the_pngs(f: &Fixture) {

@@ -141,6 +141,16 @@ impl PackedConv {
         &self.weights[block * len..(block + 1) * len]
     }
 
+    /// The weights in ONNX order (`outputs x inputs x 3 x 3`), then the
+    /// biases: what [`PackedConv::new`] takes.
+    pub fn onnx_values(&self) -> impl Iterator<Item = f32> + '_ {
+        let taps = (0..self.outputs).flat_map(move |o| {
+            (0..self.inputs)
+                .flat_map(move |i| (0..TAPS).map(move |k| self.weight(o, i, k / 3, k % 3)))
+        });
+        taps.chain(self.bias.iter().copied())
+    }
+
     /// Weight of output `o`, input `i`, tap `(ky, kx)`.
     #[inline]
     pub fn weight(&self, o: usize, i: usize, ky: usize, kx: usize) -> f32 {

@@ -35,6 +35,25 @@ pub(crate) fn random_map(layout: &Layout, seed: &mut u32) -> Vec<f32> {
     map
 }
 
+/// Largest `|a - b|` over two maps, infinite where a value is NaN.
+pub(crate) fn worst_diff(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(
+            0.0,
+            |w, d| if d.is_nan() { f32::INFINITY } else { w.max(d) },
+        )
+}
+
+/// A thread pool of `threads` workers.
+pub(crate) fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool")
+}
+
 /// Every kernel family this CPU has.
 pub(crate) fn families() -> Vec<Isa> {
     let mut all = vec![Isa::Scalar];

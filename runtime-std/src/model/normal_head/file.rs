@@ -43,14 +43,7 @@ pub(crate) fn to_bytes(weights: &HeadWeights) -> Vec<u8> {
     let mut out = c.to_le_bytes().to_vec();
     let mut values = vec![weights.act.slope, weights.epsilon];
     for conv in &weights.layers {
-        for o in 0..conv.outputs {
-            for i in 0..conv.inputs {
-                for k in 0..TAPS {
-                    values.push(conv.weight(o, i, k / 3, k % 3));
-                }
-            }
-        }
-        values.extend_from_slice(&conv.bias);
+        values.extend(conv.onnx_values());
     }
     out.extend(values.iter().flat_map(|v| v.to_le_bytes()));
     out

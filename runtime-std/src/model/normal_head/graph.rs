@@ -375,14 +375,10 @@ fn stacked(parts: &[&[NodeConv]]) -> Option<PackedConv> {
     let mut weights = Vec::new();
     let mut bias = Vec::new();
     for c in &convs {
-        for o in 0..c.outputs {
-            for i in 0..inputs {
-                for k in 0..TAPS {
-                    weights.push(c.weight(o, i, k / KERNEL, k % KERNEL));
-                }
-            }
-        }
-        bias.extend_from_slice(&c.bias);
+        let values: Vec<f32> = c.onnx_values().collect();
+        let (w, b) = values.split_at(c.outputs * inputs * TAPS);
+        weights.extend_from_slice(w);
+        bias.extend_from_slice(b);
     }
     PackedConv::new(inputs, bias.len(), &weights, &bias)
 }

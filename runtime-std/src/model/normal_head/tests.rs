@@ -7,7 +7,7 @@ use std::sync::Arc;
 use liftfeat_core::view::GridSize;
 use liftfeat_core::NORMAL_CHANNELS;
 
-use super::super::conv3x3::tests::{families, noise, random_conv, TOLERANCE};
+use super::super::conv3x3::tests::{families, noise, pool, random_conv, worst_diff, TOLERANCE};
 use super::super::conv3x3::{scalar, Activation, Layout, PackedConv, PAIR};
 use super::graph::{self, Form, HeadWeights, LAYERS};
 use super::NormalHead;
@@ -122,24 +122,14 @@ fn every_kernel_runs_the_head_as_the_reference() {
     assert!(unit, "the reference normals are not unit vectors");
     for isa in families() {
         for threads in [1, 2, 3] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("pool");
+            let pool = pool(threads);
             let mut head = NormalHead::with_isa(Arc::clone(&weights), input, isa)
                 .expect("head")
                 .fork();
             for run in 0..2 {
                 let mut got = vec![f32::NAN; want.len()];
                 head.run(&features, &mut got, (threads > 1).then_some(&pool));
-                let worst =
-                    got.iter()
-                        .zip(&want)
-                        .map(|(g, w)| (g - w).abs())
-                        .fold(
-                            0.0f32,
-                            |a, d| if d.is_nan() { f32::INFINITY } else { a.max(d) },
-                        );
+                let worst = worst_diff(&got, &want);
                 assert!(
                     worst <= 10.0 * TOLERANCE,
                     "{isa:?}, {threads} threads, run {run}: off by {worst}"

@@ -29,14 +29,7 @@ pub(crate) fn to_bytes(weights: &StemWeights) -> Vec<u8> {
     let mut values = Vec::with_capacity(value_count(weights.stages()));
     values.extend(weights.norm.parameters());
     for conv in &weights.layers {
-        for o in 0..conv.outputs {
-            for i in 0..conv.inputs {
-                for k in 0..TAPS {
-                    values.push(conv.weight(o, i, k / 3, k % 3));
-                }
-            }
-        }
-        values.extend_from_slice(&conv.bias);
+        values.extend(conv.onnx_values());
     }
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }

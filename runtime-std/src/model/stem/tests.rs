@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use liftfeat_core::view::GridSize;
 
-use super::super::conv3x3::tests::{families, noise, random_conv, TOLERANCE};
+use super::super::conv3x3::tests::{families, noise, pool, random_conv, worst_diff, TOLERANCE};
 use super::super::conv3x3::{scalar, Activation, Isa, Layout, PAIR};
 use super::graph::{InstanceNorm, StemWeights, STAGES};
 use super::{file, Stem};
@@ -100,23 +100,13 @@ fn whole_stem(stages: usize, input: GridSize) {
     assert!(scale > 0.0, "the test stem is all zero");
     for isa in families() {
         for threads in [1, 2, 3] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("pool");
+            let pool = pool(threads);
             let mut stem = Stem::with_isa(Arc::clone(&weights), input, isa)
                 .expect("stem")
                 .fork();
             let mut got = vec![f32::NAN; len];
             stem.run(&image, &mut got, (threads > 1).then_some(&pool));
-            let worst = got
-                .iter()
-                .zip(&want)
-                .map(|(g, w)| (g - w).abs())
-                .fold(
-                    0.0f32,
-                    |a, d| if d.is_nan() { f32::INFINITY } else { a.max(d) },
-                );
+            let worst = worst_diff(&got, &want);
             let relative = worst / scale;
             assert!(
                 relative <= TOLERANCE,
