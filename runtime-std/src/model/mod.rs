@@ -382,6 +382,13 @@ impl Head {
                 .try_as_plain_ram()
                 .and_then(|v| v.as_slice::<f32>())
                 .map_err(inference)?;
+            let want: usize = self.native.input_shape().iter().product();
+            if src.len() != want {
+                return Err(Error::Inference(format!(
+                    "the normal head's input has {} values, expected {want}",
+                    src.len()
+                )));
+            }
             let mut view = normals.try_as_plain_ram_mut().map_err(inference)?;
             let dst = view.as_slice_mut::<f32>().map_err(inference)?;
             self.native.run(src, dst, pool);
