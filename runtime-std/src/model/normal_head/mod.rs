@@ -39,12 +39,20 @@ use upsample::upsample;
 
 /// Decoder steps: 1/8 -> 1/4 -> 1/2 -> full resolution.
 const STEPS: usize = 3;
+/// Row pairs of a step's output per band.
+const BAND_PAIRS: usize = 24;
+/// Rows a band holds beyond its output rows on each side: the step
+/// convolution reads one more, and the upsample convolution, which works
+/// in row pairs, computes two more and reads three.
+const HALO: usize = 4;
+/// Rows of a band.
+const BAND_ROWS: usize = PAIR * BAND_PAIRS + 2 * HALO;
 
 /// One decoder step's maps.
 #[derive(Debug)]
 struct StepMaps {
-    /// The upsampled input and, after it, the upsample convolution's
-    /// output, with a zero border: the step convolution's input.
+    /// A band of the step convolution's input: the upsampled input and,
+    /// after it, the upsample convolution's output, with a zero border.
     cat: Layout,
     /// The step's output (dense).
     out: Layout,
@@ -58,9 +66,9 @@ pub(crate) struct NormalHead {
     weights: Arc<HeadWeights>,
     input: GridSize,
     steps: [StepMaps; STEPS],
-    /// The `cat` map of the step running: one buffer for all three, as
-    /// long as the largest (each is dead once its step is done).
-    cat: Vec<f32>,
+    /// One band buffer per worker, as long as the largest step's band;
+    /// each step re-zeroes its border.
+    bands: Vec<Vec<f32>>,
     /// Outputs of the first two steps (the last writes the normals).
     outs: [Vec<f32>; STEPS - 1],
 }
@@ -95,7 +103,7 @@ impl NormalHead {
                 return None;
             }
             steps.push(StepMaps {
-                cat: Layout::padded(conv.inputs, h, w),
+                cat: Layout::padded(conv.inputs, BAND_ROWS, w),
                 out: Layout::dense(conv.outputs, h, w),
                 isa: isa.for_width(w)?,
             });
@@ -108,7 +116,7 @@ impl NormalHead {
         Some(Self {
             weights,
             input,
-            cat: vec![0.0; cat_len(&steps)],
+            bands: Vec::new(),
             outs: [vec![0.0; steps[0].out.len()], vec![0.0; steps[1].out.len()]],
             steps,
         })
@@ -120,7 +128,7 @@ impl NormalHead {
             weights: Arc::clone(&self.weights),
             input: self.input,
             steps: self.steps.each_ref().map(|s| StepMaps { ..*s }),
-            cat: vec![0.0; self.cat.len()],
+            bands: Vec::new(),
             outs: self.outs.each_ref().map(|o| vec![0.0; o.len()]),
         }
     }
@@ -144,21 +152,20 @@ impl NormalHead {
         let [out_a, out_b] = &mut self.outs;
         let dsts: [*mut f32; STEPS] =
             [out_a.as_mut_ptr(), out_b.as_mut_ptr(), normals.as_mut_ptr()];
+        let workers = pool.map_or(1, |p| p.current_num_threads().max(1));
+        let band_len = self.steps.iter().map(|s| s.cat.len()).max().unwrap_or(0);
+        self.bands.resize_with(workers, || vec![0.0; band_len]);
         let mut src: &[f32] = features;
         for (s, maps) in self.steps.iter().enumerate() {
             let [up, conv] = [&self.weights.layers[2 * s], &self.weights.layers[2 * s + 1]];
-            let cat = &mut self.cat[..maps.cat.len()];
-            // The last step's values lie where this layout keeps its border.
-            zero_border(cat, &maps.cat);
             let step = Step {
                 maps,
                 up,
                 conv,
                 weights: &self.weights,
-                cat: cat.as_mut_ptr(),
                 dst: dsts[s],
             };
-            step.run(src, &src_layout, pool);
+            step.run_on(src, &src_layout, &mut self.bands, pool);
             src_layout = maps.out;
             // SAFETY: the step wrote its whole output, `maps.out` long; the
             // next step only reads it.
@@ -166,11 +173,6 @@ impl NormalHead {
         }
         normalise(normals, self.weights.epsilon, pool);
     }
-}
-
-/// Floats of the largest `cat` map.
-fn cat_len(steps: &[StepMaps]) -> usize {
-    steps.iter().map(|s| s.cat.len()).max().unwrap_or(0)
 }
 
 /// Zeroes the border of every channel of a padded map: its top and bottom
@@ -199,60 +201,110 @@ struct Step<'a> {
     up: &'a PackedConv,
     conv: &'a PackedConv,
     weights: &'a HeadWeights,
-    /// The `cat` map's buffer.
-    cat: *mut f32,
     /// The step's output buffer.
     dst: *mut f32,
 }
 
-// SAFETY: the threads of each phase write disjoint channels or rows of
-// `cat` and `dst`, and the buffers outlive the scoped threads.
+// SAFETY: the workers read `src` and write disjoint rows of `dst`, each
+// with its own band; the buffers outlive the scoped threads.
 unsafe impl Sync for Step<'_> {}
 
 impl Step<'_> {
-    /// Upsample, upsample convolution, step convolution: each a parallel
-    /// phase, finished before the next starts.
-    fn run(&self, src: &[f32], sl: &Layout, pool: Option<&ThreadPool>) {
-        let StepMaps { cat, out, isa } = self.maps;
-        split_rows(sl.channels, pool, |channels| {
-            // SAFETY: `cat` holds its layout, which is twice `sl`'s size;
-            // this thread alone writes these channels.
-            unsafe { upsample(src, sl, self.cat, cat, channels) };
+    /// The step's output row pairs split in contiguous runs over the
+    /// workers of `pool` (or on the calling thread), one band each.
+    fn run_on(&self, src: &[f32], sl: &Layout, bands: &mut [Vec<f32>], pool: Option<&ThreadPool>) {
+        let pairs = self.maps.out.height / PAIR;
+        let Some(pool) = pool.filter(|_| bands.len() > 1 && pairs > 1) else {
+            if let Some(band) = bands.first_mut() {
+                self.run(src, sl, band, 0..pairs);
+            }
+            return;
+        };
+        let chunk = pairs.div_ceil(bands.len().min(pairs));
+        pool.scope(|scope| {
+            for (t, band) in bands.iter_mut().enumerate() {
+                let start = (t * chunk).min(pairs);
+                let end = (start + chunk).min(pairs);
+                if start < end {
+                    scope.spawn(move |_| self.run(src, sl, band, start..end));
+                }
+            }
         });
-        // SAFETY: the up convolution's channels lie after its input's, inside
-        // `cat`.
-        let up_dst = unsafe { self.cat.add(self.up.inputs * cat.plane) };
+    }
+
+    /// Output row pairs `range`, a band of at most [`BAND_PAIRS`] at a
+    /// time: upsample the rows the band needs, run the upsample convolution
+    /// on them (two pairs more than the band's, for the halo), then the
+    /// step convolution on the band's pairs.
+    fn run(&self, src: &[f32], sl: &Layout, band: &mut [f32], range: std::ops::Range<usize>) {
+        let StepMaps { cat, out, isa } = self.maps;
+        let band = &mut band[..cat.len()];
+        // Another step's values may lie where this layout keeps its border.
+        zero_border(band, cat);
+        let pairs = out.height / PAIR;
+        let height = out.height as isize;
         let act = self.weights.act;
-        let passes = [
-            Pass {
-                src: self.cat,
-                sl: cat,
+        let mut p0 = range.start;
+        while p0 < range.end {
+            let p1 = (p0 + BAND_PAIRS).min(range.end);
+            let bl = cat.with_first_row((PAIR * p0) as isize - HALO as isize);
+            // The map's padding rows, where the band holds them.
+            for y in [-1, height] {
+                let first = bl.row_shift;
+                if (first..first + BAND_ROWS as isize).contains(&y) {
+                    zero_row(band, &bl, y);
+                }
+            }
+            let base = band.as_mut_ptr();
+            // Source row p makes output pair p. The step convolution reads
+            // rows 2 p0 - 1 .. 2 p1 + 1; the up convolution makes them from
+            // rows 2 p0 - 2 .. 2 p1 + 2, source rows p0 - 1 .. p1 + 1. (Its
+            // pairs p0 - 1 and p1 also make rows 2 p0 - 2 and 2 p1 + 1 from
+            // rows the band holds but this band did not upsample: never read.)
+            let rows = p0.saturating_sub(1)..(p1 + 1).min(pairs);
+            // SAFETY: the band holds output rows 2 p0 - 4 .. 2 p1 + 4 of
+            // every channel; this thread alone writes it.
+            unsafe { upsample(src, sl, base, &bl, rows) };
+            let up_pairs = p0.saturating_sub(1)..(p1 + 1).min(pairs);
+            let up = Pass {
+                src: base,
+                sl: &bl,
                 conv: self.up,
-                dst: up_dst,
-                dl: cat,
+                // SAFETY: the up convolution's channels follow its input's
+                // inside the band.
+                dst: unsafe { base.add(self.up.inputs * bl.plane) },
+                dl: &bl,
                 act,
                 pool: false,
-            },
-            Pass {
-                src: self.cat,
-                sl: cat,
+            };
+            let step = Pass {
+                src: base,
+                sl: &bl,
                 conv: self.conv,
                 dst: self.dst,
                 dl: out,
                 act,
                 pool: false,
-            },
-        ];
-        for pass in &passes {
-            let pass = Shared(pass);
-            split_rows(cat.height / PAIR, pool, |pairs| {
-                // SAFETY: the maps hold their layouts, the width suits
-                // `isa` (`NormalHead::with_isa`), and this thread alone
-                // writes these rows; the up convolution reads channels it
-                // does not write.
-                unsafe { isa.conv(pass.0, pairs) };
-            });
+            };
+            // SAFETY: the maps hold their layouts and these rows, the width
+            // suits `isa` (`NormalHead::with_isa`), the up convolution reads
+            // channels it does not write, and this thread alone writes the
+            // band and output pairs p0..p1.
+            unsafe {
+                isa.conv(&up, up_pairs);
+                isa.conv(&step, p0..p1);
+            }
+            p0 = p1;
         }
+    }
+}
+
+/// Zeroes map row `y` of every channel of a band, border columns included.
+fn zero_row(band: &mut [f32], layout: &Layout, y: isize) {
+    let edge = BORDER as isize;
+    for c in 0..layout.channels {
+        let at = layout.index(c, y, -edge);
+        band[at..at + layout.width + 2 * BORDER].fill(0.0);
     }
 }
 

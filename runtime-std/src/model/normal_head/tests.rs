@@ -107,10 +107,16 @@ fn reference(weights: &HeadWeights, features: &[f32], h8: usize, w8: usize) -> V
 
 #[test]
 fn every_kernel_runs_the_head_as_the_reference() {
+    // 1/8 map 4 x 8: the full-resolution step is 32 x 64, one band. 16 x 4:
+    // the last step has 64 row pairs, three bands on one thread.
+    for input in [GridSize::new(32, 64), GridSize::new(128, 32)] {
+        whole_head(input);
+    }
+}
+
+fn whole_head(input: GridSize) {
     let mut seed = 5;
     let weights = Arc::new(random_head(&mut seed));
-    // 1/8 map 4 x 8: the full-resolution step is 32 x 64.
-    let input = GridSize::new(32, 64);
     let (h8, w8) = (input.height / 8, input.width / 8);
     let features: Vec<f32> = (0..CHANNELS * h8 * w8).map(|_| noise(&mut seed)).collect();
     let want = reference(&weights, &features, h8, w8);
@@ -132,7 +138,7 @@ fn every_kernel_runs_the_head_as_the_reference() {
                 let worst = worst_diff(&got, &want);
                 assert!(
                     worst <= 10.0 * TOLERANCE,
-                    "{isa:?}, {threads} threads, run {run}: off by {worst}"
+                    "{isa:?}, {input:?}, {threads} threads, run {run}: off by {worst}"
                 );
             }
         }

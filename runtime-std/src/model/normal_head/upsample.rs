@@ -16,40 +16,40 @@ const FAR: f32 = 0.25;
 /// Upsampling factor.
 pub(crate) const FACTOR: usize = 2;
 
-/// Upsamples channels `channels` of `src` (laid out as `sl`) into the same
-/// channels of `dst` (`dl`, twice as tall and wide).
+/// Upsamples the source rows `rows` of `src` (laid out as `sl`, all its
+/// channels) into output rows `2 rows.start .. 2 rows.end` of the same
+/// channels of `dst` (`dl`, twice as wide; a band of rows may hold them).
 ///
 /// # Safety
-/// `dst` holds `dl`; no other thread writes these channels of it.
+/// `dst` holds `dl` and those rows; no other thread writes them.
 pub(crate) unsafe fn upsample(
     src: &[f32],
     sl: &Layout,
     dst: *mut f32,
     dl: &Layout,
-    channels: Range<usize>,
+    rows: Range<usize>,
 ) {
     let (h, w) = (sl.height, sl.width);
-    debug_assert!(dl.height == FACTOR * h && dl.width == FACTOR * w);
-    if h == 0 || w == 0 {
+    debug_assert!(dl.width == FACTOR * w && rows.end <= h);
+    if rows.is_empty() || w == 0 {
         return;
     }
     // Three source rows upsampled along the columns: above, here, below.
-    let mut rows = [
+    let mut wide = [
         vec![0.0; FACTOR * w],
         vec![0.0; FACTOR * w],
         vec![0.0; FACTOR * w],
     ];
-    for c in channels {
+    for c in 0..sl.channels {
         let row = |y: usize| {
             let at = sl.index(c, y as isize, 0);
             &src[at..at + w]
         };
-        widen(row(0), &mut rows[1]);
-        let (above, rest) = rows.split_at_mut(1);
-        above[0].copy_from_slice(&rest[0]);
-        for y in 0..h {
-            widen(row((y + 1).min(h - 1)), &mut rows[2]);
-            let [above, here, below] = &rows;
+        widen(row(rows.start.saturating_sub(1)), &mut wide[0]);
+        widen(row(rows.start), &mut wide[1]);
+        for y in rows.clone() {
+            widen(row((y + 1).min(h - 1)), &mut wide[2]);
+            let [above, here, below] = &wide;
             let even = std::slice::from_raw_parts_mut(
                 dst.add(dl.index(c, (FACTOR * y) as isize, 0)),
                 dl.width,
@@ -64,7 +64,7 @@ pub(crate) unsafe fn upsample(
             for ((o, m), b) in odd.iter_mut().zip(here).zip(below) {
                 *o = NEAR * m + FAR * b;
             }
-            rows.rotate_left(1);
+            wide.rotate_left(1);
         }
     }
 }
