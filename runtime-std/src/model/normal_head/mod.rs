@@ -9,13 +9,15 @@
 //! resolution, which tract's matrix tiles run mostly empty; with its
 //! upsampling, concatenations and paddings the head took about 45 % of the
 //! network's time in tract once the stem was native (BENCHMARKS.md,
-//! "Native normal head"). Here each step upsamples into the first channels
-//! of a map with a zero border, the step's upsample convolution writes the
-//! next channels of the same map (so the concatenation costs nothing), and
-//! the step's convolution reads the whole map.
+//! "Issue #8: the native normal head"). Here each step upsamples into the
+//! first channels of a map with a zero border, the step's upsample
+//! convolution writes the next channels of the same map (so the
+//! concatenation costs nothing), and the step's convolution reads it; the
+//! map is made a band of rows at a time on each worker, never whole.
 //!
-//! Used when the graph has the exported head ([`graph::find`]) and every
-//! map width suits a SIMD kernel of this CPU; otherwise tract runs it.
+//! Used when the graph has the head in a known exported form
+//! ([`graph::find`]) and every map width suits a SIMD kernel of this CPU;
+//! otherwise tract runs it.
 //! Results equal tract's up to the order of the sums.
 #![allow(unsafe_code)]
 
