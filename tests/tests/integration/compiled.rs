@@ -81,50 +81,24 @@ fn compiled_model_without_the_native_stem_gives_the_onnx_outputs_exactly() {
 }
 
 #[test]
-fn stem_section_of_the_wrong_length_is_refused() {
+fn sections_of_the_wrong_length_are_refused() {
     let f = Fixture::seeded();
     let compiled = compiled_seeded(&f);
-    let stem = stem_len(&compiled);
-    assert!(stem > 0, "the seeded model compiles with its stem");
-    let why = invalid_message(
-        &with_header_field(&compiled, "stem", &(stem - 4).to_string()),
-        seeded_config(&f),
-    );
-    assert!(why.contains("stem section has the wrong length"), "{why}");
-    let why = invalid_message(
-        &with_header_field(&compiled, "stem", &usize::MAX.to_string()),
-        seeded_config(&f),
-    );
-    assert!(why.contains("longer than the file"), "{why}");
-}
-
-/// The byte length of the head section, from the header.
-fn head_len(compiled: &[u8]) -> usize {
-    let header = std::str::from_utf8(&compiled[..payload_start(compiled)]).unwrap();
-    header
-        .lines()
-        .find_map(|l| l.strip_prefix("head "))
-        .unwrap()
-        .parse()
-        .unwrap()
-}
-
-#[test]
-fn head_section_of_the_wrong_length_is_refused() {
-    let f = Fixture::seeded();
-    let compiled = compiled_seeded(&f);
-    let head = head_len(&compiled);
-    assert!(head > 0, "the seeded model compiles with its normal head");
-    let why = invalid_message(
-        &with_header_field(&compiled, "head", &(head - 4).to_string()),
-        seeded_config(&f),
-    );
-    assert!(why.contains("no normal head's"), "{why}");
-    let why = invalid_message(
-        &with_header_field(&compiled, "graph", &usize::MAX.to_string()),
-        seeded_config(&f),
-    );
-    assert!(why.contains("longer than the file"), "{why}");
+    // (section, its error, a length field set too long, and its error)
+    let cases = [
+        ("stem", "stem section has the wrong length", "stem"),
+        ("head", "no normal head's", "graph"),
+    ];
+    for (section, wrong, field) in cases {
+        let len = header_number(&compiled, section);
+        assert!(len > 0, "the seeded model compiles with its {section}");
+        let short = with_header_field(&compiled, section, &(len - 4).to_string());
+        let why = invalid_message(&short, seeded_config(&f));
+        assert!(why.contains(wrong), "{section}: {why}");
+        let long = with_header_field(&compiled, field, &usize::MAX.to_string());
+        let why = invalid_message(&long, seeded_config(&f));
+        assert!(why.contains("longer than the file"), "{field}: {why}");
+    }
 }
 
 #[test]
@@ -168,15 +142,26 @@ fn changed_payload_fails_its_digest() {
     assert!(matches!(err, Error::ModelChecksum { .. }), "{err}");
 }
 
-/// The byte length of the stem section, from the header.
-fn stem_len(compiled: &[u8]) -> usize {
+/// The number on header line `key ...`: a section's byte length.
+fn header_number(compiled: &[u8], key: &str) -> usize {
     let header = std::str::from_utf8(&compiled[..payload_start(compiled)]).unwrap();
+    let prefix = format!("{key} ");
     header
         .lines()
-        .find_map(|l| l.strip_prefix("stem "))
+        .find_map(|l| l.strip_prefix(&prefix))
         .unwrap()
         .parse()
         .unwrap()
+}
+
+/// The byte length of the stem section.
+fn stem_len(compiled: &[u8]) -> usize {
+    header_number(compiled, "stem")
+}
+
+/// The byte length of the head section.
+fn head_len(compiled: &[u8]) -> usize {
+    header_number(compiled, "head")
 }
 
 #[test]

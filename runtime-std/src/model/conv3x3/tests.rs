@@ -72,16 +72,9 @@ pub(crate) fn families() -> Vec<Isa> {
     all
 }
 
-/// One layer's case: channels, map size, activation, pooling.
-#[derive(Clone, Copy, Debug)]
-struct Case {
-    inputs: usize,
-    outputs: usize,
-    height: usize,
-    width: usize,
-    slope: f32,
-    pool: bool,
-}
+/// One layer's case: input and output channels, map height and width,
+/// LeakyReLU slope, pooling.
+type Case = (usize, usize, usize, usize, f32, bool);
 
 /// Output channels of the map the cases write into, after [`OFFSET`]
 /// channels that must stay untouched.
@@ -92,14 +85,7 @@ const OFFSET: usize = 2;
 /// interior, infinite if a value was not written or a channel outside the
 /// layer's was.
 fn compare(isa: Isa, case: Case) -> f32 {
-    let Case {
-        inputs,
-        outputs,
-        height,
-        width,
-        slope,
-        pool,
-    } = case;
+    let (inputs, outputs, height, width, slope, pool) = case;
     let mut seed = (inputs * 131 + outputs * 17 + height * 7 + width) as u32;
     let conv = random_conv(inputs, outputs, &mut seed);
     let act = Activation::leaky(slope).expect("slope in range");
@@ -164,27 +150,19 @@ fn compare(isa: Isa, case: Case) -> f32 {
 
 #[test]
 fn every_kernel_matches_the_reference() {
-    let case = |inputs, outputs, height, width, slope, pool| Case {
-        inputs,
-        outputs,
-        height,
-        width,
-        slope,
-        pool,
-    };
     // Widths 48 and 80 leave a 16-column tail for the AVX-512 tile; 3, 8,
     // 16 and 32 outputs end in a partial block.
-    let cases = [
-        case(1, 24, 4, 32, 0.0, false),
-        case(24, 24, 4, 32, 0.0, true),
-        case(24, 24, 6, 48, 0.0, false),
-        case(24, 24, 4, 80, 0.0, true),
-        case(1, 24, 2, 16, 0.0, false),
-        case(24, 3, 4, 32, 0.1, false),
-        case(16, 8, 2, 48, 0.1, false),
-        case(48, 16, 4, 16, 0.1, false),
-        case(64, 32, 2, 32, 0.1, false),
-        case(5, 7, 4, 32, 0.5, true),
+    let cases: [Case; 10] = [
+        (1, 24, 4, 32, 0.0, false),
+        (24, 24, 4, 32, 0.0, true),
+        (24, 24, 6, 48, 0.0, false),
+        (24, 24, 4, 80, 0.0, true),
+        (1, 24, 2, 16, 0.0, false),
+        (24, 3, 4, 32, 0.1, false),
+        (16, 8, 2, 48, 0.1, false),
+        (48, 16, 4, 16, 0.1, false),
+        (64, 32, 2, 32, 0.1, false),
+        (5, 7, 4, 32, 0.5, true),
     ];
     let isas = families();
     for isa in &isas {
