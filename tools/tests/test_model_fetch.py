@@ -39,3 +39,41 @@ def test_check_detects_wrong_content(tmp_path):
     assert fetch.check(good, row)
     good.write_bytes(b"abd")
     assert not fetch.check(good, row)
+
+
+def test_validation_list_is_apart_from_training_and_evaluation():
+    val = fetch.read_list(fetch.VAL_LIST)
+    assert len(val) == 32
+    assert all(fetch.NESTED in r["path_in_package"] for r in val)
+    assert not any(fetch.is_eval_only(r) for r in val)
+    train = {(r["name"], r["path_in_package"]) for r in fetch.read_list(fetch.TRAIN_LIST)}
+    assert not train & {(r["name"], r["path_in_package"]) for r in val}
+
+
+@pytest.mark.parametrize("mode", [[], ["--val"]])
+def test_training_and_validation_refuse_each_other(tmp_path, mode):
+    train = fetch.TRAIN_LIST.read_text().splitlines()
+    val = fetch.VAL_LIST.read_text().splitlines()
+    mixed = tmp_path / "mixed.tsv"
+    mixed.write_text("\n".join([train[0], train[1], val[1]]) + "\n")
+    assert fetch.main(["--list", str(mixed), "--out", str(tmp_path / "out"), *mode]) == 2
+    assert not (tmp_path / "out").exists()
+
+
+def test_nested_members_are_read_from_an_inner_zip(tmp_path):
+    import io
+    import zipfile
+
+    inner = io.BytesIO()
+    with zipfile.ZipFile(inner, "w") as zf:
+        zf.writestr("textures/a.png", b"A")
+        zf.writestr("textures/b.png", b"B")
+    package = {"base/t.pk3": inner.getvalue(), "plain.txt": b"P"}
+
+    def outer_reader(_archive, wanted):
+        return {k: v for k, v in package.items() if k in wanted}
+
+    wanted = {"base/t.pk3::textures/a.png", "plain.txt", "base/t.pk3::textures/missing.png"}
+    got = fetch.members_nested(tmp_path, wanted, outer_reader)
+    assert got == {"base/t.pk3::textures/a.png": b"A", "plain.txt": b"P"}
+    assert fetch.local_path(tmp_path, "pkg", "base/t.pk3::textures/a.png") == tmp_path / "pkg/base/t.pk3/textures/a.png"

@@ -112,8 +112,10 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
-def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, seed: int = 0) -> float:
-    """Pose error (degrees) of the essential matrix estimated from matched pixels."""
+def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, seed: int = 0,
+               r_gt: np.ndarray | None = None, t_gt: np.ndarray = T_GT) -> float:
+    """Pose error (degrees) of the essential matrix estimated from matched pixels,
+    against the truth x2 = r_gt x1 + t (r_gt None: the identity of a rectified pair)."""
     if len(p1) < MIN_MATCHES:
         return FAILED_DEG
     n1 = cv2.undistortPoints(p1.reshape(-1, 1, 2).astype(np.float64), k1, None)
@@ -124,15 +126,16 @@ def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, s
     if e is None or e.shape != (3, 3):
         return FAILED_DEG
     _, r, t, _ = cv2.recoverPose(e, n1, n2, np.eye(3), mask=mask)
-    r_err = float(np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1.0, 1.0))))
-    t_err = _angle(t.ravel(), T_GT)
+    r_rel = r if r_gt is None else r_gt.T @ r
+    r_err = float(np.degrees(np.arccos(np.clip((np.trace(r_rel) - 1) / 2, -1.0, 1.0))))
+    t_err = _angle(t.ravel(), t_gt)
     return max(r_err, min(t_err, 180.0 - t_err))
 
 
 def pose_errors(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray,
-                seeds: int = SEEDS) -> list[float]:
+                seeds: int = SEEDS, r_gt: np.ndarray | None = None, t_gt: np.ndarray = T_GT) -> list[float]:
     """`pose_error` under estimator seeds 0..seeds-1."""
-    return [pose_error(p1, p2, k1, k2, s) for s in range(seeds)]
+    return [pose_error(p1, p2, k1, k2, s, r_gt, t_gt) for s in range(seeds)]
 
 
 def seeded_auc(errors: dict[str, list[float]], thresholds=AUC_DEG) -> dict:
