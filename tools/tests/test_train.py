@@ -147,7 +147,8 @@ def test_resume_restores_step_and_matches_uninterrupted_run(tmp_path):
               "--heldout-crop", "64", "--ckpt-every", "1", "--eval-every", "2", "--fp32"]
     train.main(["--out", str(tmp_path / "a"), "--steps", "2", *common])
     train.main(["--out", str(tmp_path / "a"), "--steps", "3", "--resume", *common])
-    train.main(["--out", str(tmp_path / "b"), "--steps", "3", *common])
+    train.main(["--out", str(tmp_path / "b"), "--steps", "3", "--snapshot-every", "2", *common])
+    assert sorted(f.name for f in (tmp_path / "b").glob("snap_*.pth")) == ["snap_2.pth"]
     a = torch.load(tmp_path / "a" / "last.pth", weights_only=False)
     b = torch.load(tmp_path / "b" / "last.pth", weights_only=False)
     assert a["step"] == 3 and b["step"] == 3

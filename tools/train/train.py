@@ -130,6 +130,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--images", type=Path, default=DEFAULT_IMAGE_DIR)
     p.add_argument("--ckpt-every", type=int, default=50, help="checkpoint interval (steps)")
     p.add_argument("--eval-every", type=int, default=100, help="held-out evaluation interval")
+    p.add_argument("--snapshot-every", type=int, default=0,
+                   help="also keep the plain weights of every N-th step as OUT/snap_N.pth, "
+                        "for tools.train.validate (0: off)")
     p.add_argument("--weights", type=parse_weights, default=LossWeights(),
                    help="loss weights, e.g. desc_distill=10,desc_lifted=0.25")
     p.add_argument("--label-threshold", type=float, default=TEACHER_THRESHOLD,
@@ -334,6 +337,8 @@ def main(argv=None) -> None:
         log(rec)
         if step % args.ckpt_every == 0 or step == args.steps:
             checkpoint.save(last, model, step, opt, {"best": best, "seed": args.seed})
+        if args.snapshot_every and step % args.snapshot_every == 0:
+            checkpoint.save_weights(args.out / f"snap_{step}.pth", model)
     bar.close()
 
 
