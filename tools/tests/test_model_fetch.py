@@ -77,3 +77,28 @@ def test_nested_members_are_read_from_an_inner_zip(tmp_path):
     got = fetch.members_nested(tmp_path, wanted, outer_reader)
     assert got == {"base/t.pk3::textures/a.png": b"A", "plain.txt": b"P"}
     assert fetch.local_path(tmp_path, "pkg", "base/t.pk3::textures/a.png") == tmp_path / "pkg/base/t.pk3/textures/a.png"
+
+
+def test_texture_rule_takes_colour_photographs_and_never_a_validation_texture(tmp_path):
+    import io
+    import zipfile
+
+    import cv2
+    import numpy as np
+
+    from tools.data import textures
+
+    rng = np.random.default_rng(0)
+    busy = cv2.imencode(".png", rng.integers(0, 255, (300, 300), dtype=np.uint8))[1].tobytes()
+    flat = cv2.imencode(".png", np.full((300, 300), 90, np.uint8))[1].tobytes()
+    small = cv2.imencode(".png", rng.integers(0, 255, (100, 300), dtype=np.uint8))[1].tobytes()
+    val = sorted(textures.validation_members())[0]
+    archive = io.BytesIO()
+    with zipfile.ZipFile(archive, "w") as zf:
+        for name, data in [("textures/t/good.png", busy), ("textures/t/good_nm.png", busy),
+                           ("textures/t/flat.png", flat), ("textures/t/small.png", small),
+                           ("textures/t/notes.txt", b"x"), (val, busy)]:
+            zf.writestr(name, data)
+    assert textures.extract(archive.getvalue(), tmp_path, textures.validation_members()) == 1
+    assert [p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.png")] == ["textures/t/good.png"]
+    assert len(textures.validation_members()) == 32

@@ -319,3 +319,30 @@ def test_homography_precision_counts_matches_within_3px_of_the_true_h():
     p2 = p1 + [10, -5] + np.array([[0.0, 0], [2.9, 0], [0, 3.1], [30, 0]])
     assert homography_precision(p1, p2, h) == 0.5
     assert homography_precision(p1[:0], p2[:0], h) == 0.0
+
+
+def test_extra_images_feed_the_share_of_pairs_asked_for_and_leave_the_default_draws_alone():
+    from tools.train.pairs import make_batch
+
+    photos = [_smooth_texture(1, 200)]
+    extra = [np.full((200, 200), 7, np.uint8) + _smooth_texture(2, 200) // 4]
+    base = make_batch(photos, 5, 3, 4, 64)
+    same = make_batch(photos, 5, 3, 4, 64, extra=[], extra_share=0.5)
+    assert torch.equal(base.img1, same.img1)
+    only_extra = make_batch(photos, 5, 3, 4, 64, extra=extra, extra_share=1.0)
+    never = make_batch(photos, 5, 3, 4, 64, extra=extra, extra_share=0.0)
+    # the extra image is darker and flatter: its crops have a lower mean
+    assert float(only_extra.img1.mean()) < float(never.img1.mean()) - 0.05
+
+
+def test_load_extra_reads_every_image_and_bounds_its_side(tmp_path):
+    from tools.train.images import load_extra
+
+    (tmp_path / "a").mkdir()
+    cv2.imwrite(str(tmp_path / "a" / "big.png"), _smooth_texture(3, 900))
+    cv2.imwrite(str(tmp_path / "small.jpg"), _smooth_texture(4, 300))
+    imgs, names = load_extra(tmp_path, max_side=512)
+    assert names == ["a/big.png", "small.jpg"]
+    assert max(imgs[0].shape) == 512 and imgs[1].shape == (300, 300)
+    with pytest.raises(FileNotFoundError):
+        load_extra(tmp_path / "none")

@@ -21,6 +21,8 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 HELDOUT_NAMES = ("china.jpg", "flower.jpg")
 #: Photos are downscaled (area filter) so that their longest side is at most this.
 MAX_SIDE = 1280
+#: Longest side of the extra training images (`train --extra-images`), to bound memory.
+EXTRA_MAX_SIDE = 512
 
 
 @dataclass
@@ -79,3 +81,15 @@ def load_photos(root: Path = DEFAULT_IMAGE_DIR,
         raise FileNotFoundError(
             f"need training and held-out photos under {root} (held-out: {heldout_names})")
     return out
+
+
+def load_extra(root: Path, max_side: int = EXTRA_MAX_SIDE) -> tuple[list[np.ndarray], list[str]]:
+    """Every image under `root` (e.g. `tools.data.textures`), gray, with its name.
+
+    Raises:
+        FileNotFoundError: no image under `root`.
+    """
+    paths = find_images(Path(root))
+    if not paths:
+        raise FileNotFoundError(f"no images under {root}; run python -m tools.data.textures first")
+    return [load_gray(p, max_side) for p in paths], [str(p.relative_to(root)) for p in paths]

@@ -79,12 +79,20 @@ def pair_rng(seed: int, index: int) -> np.random.Generator:
 
 
 def make_batch(photos: list[np.ndarray], seed: int, index: int, batch: int,
-               crop: int) -> PairBatch:
-    """Batch `index` of the run: `batch` pairs from randomly chosen photos."""
+               crop: int, extra: list[np.ndarray] | None = None, extra_share: float = 0.0) -> PairBatch:
+    """Batch `index` of the run: `batch` pairs from randomly chosen photos.
+
+    With `extra` images each pair comes from them with probability
+    `extra_share` (without, the draws are exactly those of earlier runs).
+    """
     rng = pair_rng(seed, index)
-    pairs = [make_pair(photos[int(rng.integers(len(photos)))], rng, crop)
-             for _ in range(batch)]
-    return stack(pairs)
+
+    def source() -> np.ndarray:
+        if extra and rng.random() < extra_share:
+            return extra[int(rng.integers(len(extra)))]
+        return photos[int(rng.integers(len(photos)))]
+
+    return stack([make_pair(source(), rng, crop) for _ in range(batch)])
 
 
 def stack(pairs: list[Pair]) -> PairBatch:

@@ -29,7 +29,7 @@ from tqdm import tqdm
 from tools.liftfeat.model import LiftFeat, TrainOutputs
 
 from . import checkpoint, losses
-from .images import DEFAULT_IMAGE_DIR, load_photos
+from .images import DEFAULT_IMAGE_DIR, load_extra, load_photos
 from .depth_pairs import append, load_depth_dir, normal_pairs
 from .metrics import mnn_cell_accuracy
 from .normals import normal_angular_loss
@@ -144,6 +144,11 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="teacher of the keypoint NLL labels (tools/train/kpt_labels.py)")
     p.add_argument("--aliked-threshold", type=float, default=ALIKED_LABEL_THRESHOLD,
                    help="ALIKED score threshold of the keypoint NLL labels")
+    p.add_argument("--extra-images", type=Path,
+                   help="more training images (e.g. data/train_textures from tools.data.textures), "
+                        "for homography pairs and rendered scenes")
+    p.add_argument("--extra-share", type=float, default=0.5,
+                   help="probability that a homography pair comes from --extra-images")
     p.add_argument("--rendered-pairs", type=int, default=0,
                    help="rendered 3D pairs (tools.render) added to each batch, with normal labels")
     p.add_argument("--depth-dir", type=Path,
@@ -268,6 +273,7 @@ def main(argv=None) -> None:
     log_path = args.out / "log.jsonl"
 
     photos = load_photos(args.images)
+    extra, extra_names = load_extra(args.extra_images) if args.extra_images else ([], [])
     held = heldout_pairs(photos.heldout, args.heldout_pairs, args.heldout_crop)
     teacher = XFeatTeacher()
     model = LiftFeat().to(memory_format=torch.channels_last)
@@ -288,6 +294,9 @@ def main(argv=None) -> None:
     if args.rendered_pairs:
         from tools.render.textures import training_textures
         textures = training_textures(args.images)
+        if extra:
+            from tools.render.textures import make_texture
+            textures += [make_texture(img, name) for img, name in zip(extra, extra_names)]
     depth_items = load_depth_dir(args.depth_dir, args.crop) if args.depth_dir else None
     depth_count = args.depth_pairs if depth_items else 0
 
@@ -297,7 +306,7 @@ def main(argv=None) -> None:
 
     if step == 0:
         t_acc = heldout_accuracy(teacher_fn(teacher), held)
-        log({"step": 0, "event": "start", "train_photos": photos.train_names,
+        log({"step": 0, "event": "start", "train_photos": photos.train_names, "extra_images": len(extra),
              "heldout_photos": photos.heldout_names, "teacher_heldout_acc": t_acc["raw"],
              "bf16_autocast": bf16, "args": {k: str(v) for k, v in vars(args).items()}})
     t0 = time.time()
@@ -310,7 +319,7 @@ def main(argv=None) -> None:
         for m in frozen:
             m.eval()
         gen.manual_seed(step_seed(args.seed, step))
-        batch = make_batch(photos.train, args.seed, step, args.batch, args.crop)
+        batch = make_batch(photos.train, args.seed, step, args.batch, args.crop, extra, args.extra_share)
         if args.rendered_pairs or depth_count:
             batch = append(batch, normal_pairs(args.seed, step, args.crop, textures, args.rendered_pairs,
                                                depth_items, depth_count))
