@@ -1,5 +1,6 @@
 """Tests of the training pipeline: pairs, losses, metrics, resume."""
 
+import json
 import math
 
 import pytest
@@ -149,6 +150,12 @@ def test_resume_restores_step_and_matches_uninterrupted_run(tmp_path):
     train.main(["--out", str(tmp_path / "a"), "--steps", "3", "--resume", *common])
     train.main(["--out", str(tmp_path / "b"), "--steps", "3", "--snapshot-every", "2", *common])
     assert sorted(f.name for f in (tmp_path / "b").glob("snap_*.pth")) == ["snap_2.pth"]
+    monitor = tmp_path / "monitor"
+    monitor.mkdir()
+    cv2.imwrite(str(monitor / "m.png"), _smooth_texture(20, 200))
+    train.main(["--out", str(tmp_path / "c"), "--steps", "2", "--heldout-dir", str(monitor), *common])
+    logged = [json.loads(line) for line in (tmp_path / "c" / "log.jsonl").read_text().splitlines()]
+    assert logged[0]["args"]["heldout_dir"] == str(monitor) and "heldout_lifted" in logged[-1]
     a = torch.load(tmp_path / "a" / "last.pth", weights_only=False)
     b = torch.load(tmp_path / "b" / "last.pth", weights_only=False)
     assert a["step"] == 3 and b["step"] == 3

@@ -29,7 +29,7 @@ from tqdm import tqdm
 from tools.liftfeat.model import LiftFeat, TrainOutputs
 
 from . import checkpoint, losses
-from .images import DEFAULT_IMAGE_DIR, load_extra, load_photos
+from .images import DEFAULT_IMAGE_DIR, MAX_SIDE, load_extra, load_photos
 from .depth_pairs import append, load_depth_dir, normal_pairs
 from .metrics import mnn_cell_accuracy
 from .normals import normal_angular_loss
@@ -157,6 +157,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--train-only", type=parse_modules, default=(),
                    help="train only these top-level modules, e.g. depth_head,feature_boost; the rest "
                         "is frozen, its BatchNorm statistics included (default: everything)")
+    p.add_argument("--heldout-dir", type=Path,
+                   help="draw the held-out monitoring pairs (and best.pth) from these images, e.g. "
+                        "data/val_images, instead of the held-out photos that tools.train.eval uses")
     p.add_argument("--heldout-pairs", type=int, default=HELDOUT_PAIRS)
     p.add_argument("--heldout-crop", type=int, default=HELDOUT_CROP)
     args = p.parse_args(argv)
@@ -274,7 +277,8 @@ def main(argv=None) -> None:
 
     photos = load_photos(args.images)
     extra, extra_names = load_extra(args.extra_images) if args.extra_images else ([], [])
-    held = heldout_pairs(photos.heldout, args.heldout_pairs, args.heldout_crop)
+    monitor = load_extra(args.heldout_dir, MAX_SIDE)[0] if args.heldout_dir else photos.heldout
+    held = heldout_pairs(monitor, args.heldout_pairs, args.heldout_crop)
     teacher = XFeatTeacher()
     model = LiftFeat().to(memory_format=torch.channels_last)
     frozen = freeze_others(model, args.train_only)
