@@ -52,6 +52,30 @@ impl Placement {
     }
 }
 
+/// Size of a `width x height` image scaled by one factor so that its longest
+/// side becomes `side` pixels; each side is rounded to whole pixels and kept
+/// at least 1. This is the size [`ResizeMode::Fit`] fills in a model input
+/// made for it (`ModelConfig::for_image`).
+///
+/// Small images give few keypoints; running them larger helps (the CLI's
+/// `--min-side`, measured in runtime-std/models/MODEL.md, "Session 25"):
+///
+/// ```no_run
+/// use liftfeat::{scaled_to_longest_side, ExtractConfig, Extractor, Image, Model, ModelConfig, ResizeMode};
+/// # fn main() -> liftfeat::Result<()> {
+/// let img = Image::open("small.png", liftfeat::DEFAULT_MAX_PIXELS)?;
+/// let (w, h) = scaled_to_longest_side(img.width(), img.height(), 512);
+/// let model = Model::from_path("liftfeat.onnx", ModelConfig::for_image(w, h))?;
+/// let config = ExtractConfig::new().with_resize(ResizeMode::Fit);
+/// let features = Extractor::new(model, config)?.extract(&img)?; // in original pixels
+/// # Ok(()) }
+/// ```
+pub fn scaled_to_longest_side(width: usize, height: usize, side: usize) -> (usize, usize) {
+    let longest = width.max(height).max(1);
+    let scale = |v: usize| ((v * side + longest / 2) / longest).max(1);
+    (scale(width), scale(height))
+}
+
 /// One bilinear tap pair along an axis: `v = (1 - w) * src[i] + w * src[i + 1]`.
 #[derive(Clone, Copy, Debug, Default)]
 struct Tap {
@@ -214,6 +238,15 @@ mod tests {
         let mut out = vec![f32::NAN; input.height * input.width];
         let p = Preprocessor::new().run(view, input, mode, &mut out);
         (out, p)
+    }
+
+    #[test]
+    fn longest_side_scaling_keeps_the_aspect_ratio() {
+        assert_eq!(scaled_to_longest_side(256, 256, 512), (512, 512));
+        assert_eq!(scaled_to_longest_side(320, 240, 512), (512, 384));
+        assert_eq!(scaled_to_longest_side(300, 200, 512), (512, 341));
+        assert_eq!(scaled_to_longest_side(1000, 562, 500), (500, 281));
+        assert_eq!(scaled_to_longest_side(1000, 1, 10), (10, 1));
     }
 
     #[test]

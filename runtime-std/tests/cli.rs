@@ -97,6 +97,84 @@ fn extract_writes_an_npz_archive() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `liftfeat match` of the fixture pair with the embedded model (the seeded
+/// fixture model has a fixed input size) and `extra` flags: its JSON report.
+fn match_json(name: &str, extra: &[&str]) -> serde_json::Value {
+    let dir = scratch(name);
+    let json = dir.join("m.json");
+    let (left, right) = (image("left"), image("right"));
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        "match".as_ref(),
+        left.as_os_str(),
+        right.as_os_str(),
+        "--json".as_ref(),
+        json.as_os_str(),
+    ];
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    let out = liftfeat(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    report
+}
+
+#[test]
+fn min_side_runs_small_images_upscaled_and_reports_original_pixels() {
+    const WIDTH: f64 = 160.0;
+    const HEIGHT: f64 = 120.0;
+    let native = match_json("min-side-native", &["--top-k", "0"]);
+    // 160 x 120 is already at least 100 px: unchanged.
+    let large_enough = match_json("min-side-noop", &["--top-k", "0", "--min-side", "100"]);
+    assert_eq!(native["a"], large_enough["a"]);
+    // Twice the size: a network pixel maps to x / 2 - 0.25 in the original.
+    let up = match_json("min-side-up", &["--top-k", "0", "--min-side", "320"]);
+    let kps = up["a"]["keypoints"].as_array().unwrap();
+    assert!(kps.len() > native["a"]["keypoints"].as_array().unwrap().len());
+    for k in kps {
+        let (x, y) = (k[0].as_f64().unwrap(), k[1].as_f64().unwrap());
+        assert!(
+            (-0.5..WIDTH).contains(&x) && (-0.5..HEIGHT).contains(&y),
+            "{k}"
+        );
+        let frac = (x + 0.25).rem_euclid(0.5);
+        assert!(
+            frac.abs() < 1e-4 || (frac - 0.5).abs() < 1e-4,
+            "not a half-pixel step: {k}"
+        );
+    }
+}
+
+#[test]
+fn min_side_above_the_pixel_limit_is_refused() {
+    let out = liftfeat(&[
+        "match".as_ref(),
+        image("left").as_os_str(),
+        image("right").as_os_str(),
+        "--model".as_ref(),
+        model().as_os_str(),
+        "--min-side".as_ref(),
+        "16384".as_ref(),
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--min-side 16384 would scale 160x120") && stderr.contains("--max-pixels"),
+        "{stderr}"
+    );
+    let out = liftfeat(&[
+        "match".as_ref(),
+        image("left").as_os_str(),
+        image("right").as_os_str(),
+        "--min-side".as_ref(),
+        "0".as_ref(),
+    ]);
+    assert!(!out.status.success());
+}
+
 #[test]
 fn errors_are_reported_on_stderr_with_a_failure_status() {
     let out = liftfeat(&[

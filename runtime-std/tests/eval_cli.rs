@@ -260,6 +260,17 @@ fn eval_pairs_runs_on_the_stereo_pair_and_refuses_rotations() {
     let errs = report["pairs"][0]["seed_pose_errors"].as_array().unwrap();
     assert_eq!(errs.len(), 1);
 
+    let out = eval_pairs(&file, &["--json", json_arg, "--min-side", "240"]);
+    check_ok(&out);
+    assert_eq!(read_json(&json)["min_side"], 240);
+    let out = eval_pairs(&file, &["--min-side", "200", "--max-side", "100"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--min-side 200 is above --max-side 100"),
+        "{stderr}"
+    );
+
     let out = eval_pairs(&file, &["--epipolar-px=0"]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);

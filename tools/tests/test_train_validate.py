@@ -48,10 +48,10 @@ def test_main_scores_a_checkpoint_and_writes_json(tmp_path):
     torch.save(LiftFeat().state_dict(), ck)
     out = tmp_path / "v.json"
     assert validate.main(["--checkpoint", str(ck), "--val-dir", str(val), "--pairs", "2", "--rendered", "1",
-                          "--seeds", "1", "--fold", "6,-2", "--json", str(out)]) == 0
+                          "--seeds", "1", "--fold", "6,-2", "--min-side", "384", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
     r = res["methods"][str(ck)]
-    assert res["textures"] == 3 and res["fold"] == [6.0, -2.0]
+    assert res["textures"] == 3 and res["fold"] == [6.0, -2.0] and res["min_side"] == 384
     assert 0.0 <= r["homography"]["@3px"] <= r["homography"]["@7px"] <= 1.0
     assert 0.0 <= r["pose"]["auc@5"] <= r["pose"]["auc@20"] <= 1.0
     assert 0.0 <= r["cells"] <= 1.0

@@ -39,7 +39,7 @@ from .estimators import SEEDS, homography_params
 from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, match_precision, pose_errors, seeded_auc,
                    stereo_pairs)
 from .align import aligned_matches, guided_homography
-from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
+from .peers import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
 from .teacher import XFeatTeacher
 from . import vo_eval
 from .train import HELDOUT_CROP, HELDOUT_PAIRS, heldout_accuracy, student_fn, teacher_fn
@@ -203,8 +203,13 @@ def main(argv=None) -> None:
     p.add_argument("--oakd-calibration", choices=("row-corrected", "nominal"), default="row-corrected",
                    help="OAK-D right camera: with the rig's measured row model (tools.eval.stereo_rows) "
                         "or as the dataset gives it")
+    p.add_argument("--min-side", type=int, metavar="N",
+                   help="run every method on images scaled up so their longest side is at least N px "
+                        "(peers.MinSide, the CLI's --min-side); larger images are unchanged")
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
+    if args.min_side is not None and args.min_side < 1:
+        p.error("--min-side must be at least 1")
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(1)
 
@@ -223,6 +228,9 @@ def main(argv=None) -> None:
                    f"ours (raw M, thr {args.extra_threshold})": OursExtractor(fwd, "raw", threshold=args.extra_threshold)}),
                **({} if args.skip_peers else {
                    "xfeat": XFeatExtractor(), "orb": CvExtractor("orb"), "sift": CvExtractor("sift")})}
+    if args.min_side is not None:
+        methods = {name: MinSide(ext, args.min_side) for name, ext in methods.items()}
+    res["min_side"] = args.min_side
     sets = {}
     if "homography" in args.parts:
         sets["synthetic (held-out)"] = synth

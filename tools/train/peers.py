@@ -88,6 +88,35 @@ class CvExtractor:
         return pts, desc
 
 
+def scaled_to_longest_side(width: int, height: int, side: int) -> tuple[int, int]:
+    """(width, height) scaled by one factor so the longest side is `side`,
+    rounded to whole pixels as the Rust `liftfeat::scaled_to_longest_side`."""
+    longest = max(width, height, 1)
+    return tuple(max(1, (v * side + longest // 2) // longest) for v in (width, height))
+
+
+class MinSide:
+    """Any extractor run on the image scaled up (bilinear, half-pixel
+    centres: the Rust `ResizeMode::Fit`) so its longest side is at least
+    `min_side`; keypoints are mapped back to original pixels. Images that
+    are large enough pass through unchanged (the CLI's `--min-side`)."""
+
+    def __init__(self, extractor, min_side: int):
+        self.extractor = extractor
+        self.min_side = min_side
+
+    def __call__(self, img: np.ndarray):
+        h, w = img.shape[:2]
+        if max(w, h) >= self.min_side:
+            return self.extractor(img)
+        rw, rh = scaled_to_longest_side(w, h, self.min_side)
+        kps, desc = self.extractor(cv2.resize(img, (rw, rh), interpolation=cv2.INTER_LINEAR))
+        kps = np.asarray(kps, np.float32).reshape(-1, 2)
+        sx, sy = rw / w, rh / h
+        back = np.stack([(kps[:, 0] + 0.5) / sx - 0.5, (kps[:, 1] + 0.5) / sy - 0.5], axis=1)
+        return back.astype(np.float32), desc
+
+
 def match(desc1, desc2) -> np.ndarray:
     """Mutual nearest neighbours: cosine for float tensors, Hamming / L2 for OpenCV."""
     if desc1 is None or desc2 is None or len(desc1) == 0 or len(desc2) == 0:

@@ -39,7 +39,7 @@ from .estimators import SEEDS
 from .eval import THRESHOLDS, accuracy, corner_error, estimate
 from .images import find_images, load_gray
 from .pairs import heldout_pairs
-from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
+from .peers import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
 from .pose import AUC_DEG, pose_errors, seeded_auc
 from .train import HELDOUT_CROP, heldout_accuracy, student_fn
 
@@ -142,11 +142,17 @@ def main(argv=None) -> int:
     p.add_argument("--rendered", type=int, default=RENDERED_PAIRS, help="rendered pose pairs")
     p.add_argument("--seeds", type=int, default=VAL_SEEDS, help=f"estimator seeds (evaluation: {SEEDS})")
     p.add_argument("--peers", action="store_true", help="also score XFeat, ORB and SIFT")
+    p.add_argument("--min-side", type=int, metavar="N",
+                   help="run every method on images scaled up so their longest side is at least N px "
+                        "(peers.MinSide, the CLI's --min-side)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
+    if args.min_side is not None and args.min_side < 1:
+        p.error("--min-side must be at least 1")
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(1)
+    scaled = (lambda ext: ext) if args.min_side is None else (lambda ext: MinSide(ext, args.min_side))
     try:
         images, names = load_validation(args.val_dir)
     except FileNotFoundError as err:
@@ -155,19 +161,19 @@ def main(argv=None) -> int:
     homographies = heldout_pairs(images, args.pairs, HELDOUT_CROP, seed=HOMOGRAPHY_SEED)
     renders = rendered_pairs(images, args.rendered)
     res = {"textures": len(names), "pairs": args.pairs, "rendered": args.rendered, "seeds": args.seeds,
-           "fold": args.fold, "methods": {}}
+           "fold": args.fold, "min_side": args.min_side, "methods": {}}
     for ck in args.checkpoint:
         model = load_checkpoint(ck).eval()
         if args.fold is not None:
             fold(model, *args.fold)
         fwd = ForwardCache(model)
         with torch.no_grad():
-            r = score(OursExtractor(fwd), homographies, renders, args.seeds)
+            r = score(scaled(OursExtractor(fwd)), homographies, renders, args.seeds)
             r["cells"] = heldout_accuracy(student_fn(model), homographies)["lifted"]
         res["methods"][str(ck)] = r
     if args.peers:
         for name, ext in (("xfeat", XFeatExtractor()), ("orb", CvExtractor("orb")), ("sift", CvExtractor("sift"))):
-            res["methods"][name] = score(ext, homographies, renders, args.seeds)
+            res["methods"][name] = score(scaled(ext), homographies, renders, args.seeds)
     print("| method | H@3 | H@5 | H@7 | corner err (px) | match prec. | pose AUC@5 | @10 | @20 | cells |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name, r in res["methods"].items():

@@ -13,7 +13,8 @@ const CACHE_SIZE: usize = 4;
 pub struct Extractors<'a> {
     common: &'a CommonArgs,
     bytes: &'a [u8],
-    /// Longest image side; larger images are scaled down to it.
+    /// Longest image side; larger images are scaled down to it (smaller
+    /// ones are scaled up by `--min-side`, [`CommonArgs`]).
     max_side: Option<usize>,
     cache: Vec<(ModelConfig, ResizeMode, Extractor)>,
 }
@@ -33,15 +34,16 @@ impl<'a> Extractors<'a> {
     /// The features of `image`, from an extractor for its size.
     pub fn extract(&mut self, image: &Image, out: &mut Features) -> Result<(), CliError> {
         let (w, h) = (image.width(), image.height());
-        let longest = w.max(h);
-        let (config, resize) = match self.max_side {
-            Some(side) if longest > side => {
-                // Scale both sides by side / longest, rounding to whole pixels.
-                let scale = |v: usize| ((v * side + longest / 2) / longest).max(1);
-                (ModelConfig::for_image(scale(w), scale(h)), ResizeMode::Fit)
-            }
-            _ => (ModelConfig::for_image(w, h), ResizeMode::Pad),
+        let run_at = match self.max_side {
+            Some(side) if w.max(h) > side => liftfeat::scaled_to_longest_side(w, h, side),
+            _ => self.common.upscaled(w, h)?,
         };
+        let resize = if run_at == (w, h) {
+            ResizeMode::Pad
+        } else {
+            ResizeMode::Fit
+        };
+        let config = ModelConfig::for_image(run_at.0, run_at.1);
         let config = self
             .common
             .with_native_choices(config.with_threads(self.common.threads()));

@@ -45,8 +45,8 @@ pub fn run(args: &MatchArgs) -> Result<(), CliError> {
     let bytes = c.model_bytes()?;
     let t_load = Instant::now();
     let mut ex_a = c.extractor(&bytes, img_a.width(), img_a.height())?;
-    let same_input =
-        c.input_for(img_a.width(), img_a.height()) == c.input_for(img_b.width(), img_b.height());
+    let same_input = c.input_for(img_a.width(), img_a.height())?
+        == c.input_for(img_b.width(), img_b.height())?;
     let mut ex_b = if same_input {
         None
     } else {

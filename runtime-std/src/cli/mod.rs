@@ -27,6 +27,9 @@ use liftfeat::{
 
 /// Keypoints kept per image unless `--top-k` says otherwise (the paper's evaluations).
 const DEFAULT_TOP_K: usize = 4096;
+/// Largest `--min-side`, pixels: a sanity bound; `--max-pixels` still applies
+/// to the scaled image.
+const MAX_MIN_SIDE: i64 = 16_384;
 /// Milliseconds per second, for printing durations.
 const MS_PER_S: f64 = 1e3;
 
@@ -82,6 +85,12 @@ pub struct CommonArgs {
     /// Largest accepted image, in pixels.
     #[arg(long, default_value_t = DEFAULT_MAX_PIXELS)]
     max_pixels: usize,
+    /// Scale smaller images up (bilinear) so their longest side is at least
+    /// N pixels; keypoints stay in original pixels. Small images (the
+    /// 256-px pairs of the model card) give more, and better placed,
+    /// keypoints at 512 (runtime-std/models/MODEL.md, "Session 25").
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=MAX_MIN_SIDE))]
+    min_side: Option<u32>,
     /// Leave the network's first stages to tract instead of liftfeat's
     /// SIMD kernels (the native stem; same outputs up to rounding).
     #[arg(long)]
@@ -163,18 +172,55 @@ impl CommonArgs {
     }
 
     /// Model input and resize mode for `width x height` images: their size
-    /// padded to multiples of 32, as the reference pads; with `--board`,
-    /// scaled down first if larger than the board's input.
-    fn input_for(&self, width: usize, height: usize) -> (ModelConfig, ResizeMode) {
+    /// padded to multiples of 32, as the reference pads; with `--min-side`,
+    /// scaled up first if smaller; with `--board`, scaled down if larger than
+    /// the board's input.
+    ///
+    /// # Errors
+    /// [`CliError::Usage`] if `--min-side` would scale the image above
+    /// `--max-pixels`.
+    fn input_for(
+        &self,
+        width: usize,
+        height: usize,
+    ) -> Result<(ModelConfig, ResizeMode), CliError> {
+        let (w, h) = self.upscaled(width, height)?;
         let (config, resize) = match &self.profile {
             // The board's threads are tract's default pool (installed).
-            Some(p) => p.input_for(width, height),
+            Some(p) => p.input_for(w, h),
             None => (
-                ModelConfig::for_image(width, height).with_threads(self.threads()),
+                ModelConfig::for_image(w, h).with_threads(self.threads()),
                 ResizeMode::Pad,
             ),
         };
-        (self.with_native_choices(config), resize)
+        let resize = if (w, h) == (width, height) {
+            resize
+        } else {
+            ResizeMode::Fit
+        };
+        Ok((self.with_native_choices(config), resize))
+    }
+
+    /// The size `--min-side` runs a `width x height` image at (unchanged
+    /// when it is large enough or the flag is absent).
+    ///
+    /// # Errors
+    /// [`CliError::Usage`] if the scaled image is above `--max-pixels`.
+    fn upscaled(&self, width: usize, height: usize) -> Result<(usize, usize), CliError> {
+        let Some(side) = self.min_side.map(|s| s as usize) else {
+            return Ok((width, height));
+        };
+        if width.max(height) >= side {
+            return Ok((width, height));
+        }
+        let (w, h) = liftfeat::scaled_to_longest_side(width, height, side);
+        if w.saturating_mul(h) > self.max_pixels {
+            return Err(CliError::Usage(format!(
+                "--min-side {side} would scale {width}x{height} to {w}x{h}, above --max-pixels {}",
+                self.max_pixels
+            )));
+        }
+        Ok((w, h))
     }
 
     /// `config` with the `--no-native-stem` and `--no-native-normals`
@@ -187,7 +233,7 @@ impl CommonArgs {
 
     /// An extractor for images of `width x height` (see [`Self::input_for`]).
     fn extractor(&self, bytes: &[u8], width: usize, height: usize) -> Result<Extractor, CliError> {
-        let (config, resize) = self.input_for(width, height);
+        let (config, resize) = self.input_for(width, height)?;
         let model = Model::from_bytes(bytes, config)?;
         Ok(Extractor::new(
             model,
@@ -229,8 +275,6 @@ fn embedded_model() -> Result<Cow<'static, [u8]>, CliError> {
     ))
 }
 
-/// "42 keypoints", "kept 4096 of 5210 keypoints (top-k)", or
-/// "0 keypoints (uniform image)".
 /// `--scoring` of the commands that estimate an essential matrix.
 #[derive(clap::ValueEnum, serde::Serialize, Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -262,6 +306,8 @@ pub(super) fn parse_pixels(s: &str) -> Result<f64, String> {
     }
 }
 
+/// "42 keypoints", "kept 4096 of 5210 keypoints (top-k)", or
+/// "0 keypoints (uniform image)".
 fn keypoint_count(f: &Features) -> String {
     if f.truncated() {
         format!("kept {} of {} keypoints (top-k)", f.len(), f.detected())

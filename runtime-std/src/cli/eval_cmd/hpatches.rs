@@ -67,6 +67,8 @@ struct HpatchesJson {
     dir: PathBuf,
     top_k: usize,
     int8: bool,
+    /// `--min-side`: smaller images were scaled up to it.
+    min_side: Option<u32>,
     /// Homographies refined by guided patch alignment (`--align`).
     align: bool,
     /// Sampler seeds of each homography.
@@ -202,6 +204,7 @@ pub(super) fn run(args: &HpatchesArgs) -> Result<(), CliError> {
             dir: args.dir.clone(),
             top_k: c.top_k().unwrap_or(0),
             int8: args.report.int8,
+            min_side: c.min_side,
             align: args.align,
             seeds: args.report.seeds,
             failed,

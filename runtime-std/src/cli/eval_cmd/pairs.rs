@@ -90,6 +90,8 @@ struct PairsJson {
     file: PathBuf,
     top_k: usize,
     int8: bool,
+    /// `--min-side`: smaller images were scaled up to it.
+    min_side: Option<u32>,
     max_side: Option<u32>,
     /// The essential matrix's inlier threshold, pixels.
     epipolar_px: f64,
@@ -127,6 +129,13 @@ pub(super) fn run(args: &PairsArgs) -> Result<(), CliError> {
             p.rot0,
             p.rot1
         )));
+    }
+    if let (Some(min), Some(max)) = (c.min_side, args.max_side) {
+        if min > max {
+            return Err(CliError::Usage(format!(
+                "--min-side {min} is above --max-side {max}"
+            )));
+        }
     }
     let bytes = c.model_bytes()?;
     let max_side = args.max_side.map(|s| s as usize);
@@ -253,6 +262,7 @@ pub(super) fn run(args: &PairsArgs) -> Result<(), CliError> {
             file: args.file.clone(),
             top_k: c.top_k().unwrap_or(0),
             int8: args.report.int8,
+            min_side: c.min_side,
             max_side: args.max_side,
             epipolar_px: args.epipolar_px,
             scoring: args.scoring,
