@@ -65,6 +65,22 @@ def test_exact_correspondences_give_the_true_motion(sequence):
     assert r["translation_mean"] < EXACT_T and r["ate_rmse"] < EXACT_T
 
 
+def test_seeded_runs_reuse_one_extraction_and_agree_on_exact_matches(sequence):
+    import torch
+
+    calls = []
+
+    def extract(img):
+        calls.append(1)
+        kps, eye = scene_extractor(sequence)(img)
+        return kps, torch.from_numpy(eye)
+    r = vo_eval.evaluate_seeds(extract, sequence, 3)
+    assert len(calls) == 12 and r["seeds"] == 3 and r["failed_steps"] == 0
+    assert r["ate_rmse"]["max"] < EXACT_T
+    assert r["ate_rmse"]["min"] <= r["ate_rmse"]["median"] <= r["ate_rmse"]["max"]
+    assert r["rotation_mean_deg"]["mean"] < EXACT_DEG
+
+
 def test_no_matches_are_failed_steps_not_a_crash(sequence):
     empty = lambda img: (np.zeros((0, 2), np.float32), np.zeros((0, 32), np.uint8))  # noqa: E731
     r = vo_eval.evaluate(empty, sequence)

@@ -195,6 +195,9 @@ def main(argv=None) -> None:
     p.add_argument("--parts", type=parse_parts, default=PARTS,
                    help=f"comma-separated parts to run, of {','.join(PARTS)} (default: all)")
     p.add_argument("--vo-dir", type=Path, default=vo_eval.VO_DIR, help="rendered VO sequence")
+    p.add_argument("--vo-seeds", type=int, default=0,
+                   help="also run the VO with estimator seeds 0..N-1 (vo_eval.evaluate_seeds; "
+                        "the plain VO rows use one unseeded run)")
     p.add_argument("--align", action="store_true",
                    help="refine every method's homographies by guided patch alignment "
                         "(tools.train.patch_refine; the Rust `eval hpatches --align`), and "
@@ -258,6 +261,9 @@ def main(argv=None) -> None:
     sequence = vo_eval.load_sequence(args.vo_dir) if "vo" in args.parts else None
     if sequence is not None:
         res["vo"] = {m_name: vo_eval.evaluate(ext, sequence, args.align) for m_name, ext in methods.items()}
+        if args.vo_seeds > 0:
+            res["vo_seeded"] = {m_name: vo_eval.evaluate_seeds(ext, sequence, args.vo_seeds, args.align)
+                                for m_name, ext in methods.items()}
     normal = motorcycle_normal_error(model, args.eval_dir) if "normal" in args.parts else None
     if normal is not None:
         res["motorcycle_normal_angle_deg"] = normal
@@ -333,6 +339,12 @@ def print_table(res: dict) -> None:
             print(f"| {m} | {r['rotation_mean_deg']:.2f}, {r['rotation_fraction']:.2f} | "
                   f"{r['translation_mean']:.3f}, {r['translation_fraction']:.2f} | "
                   f"{r['ate_rmse']:.3f}, {r['ate_fraction']:.3f} | {r['failed_steps']} |")
+    if "vo_seeded" in res:
+        print("\n| method | VO ATE (m), mean over seeds (min-max) | median | rotation err (deg/step), mean |")
+        print("|---|---|---|---|")
+        for m, r in res["vo_seeded"].items():
+            a, rot = r["ate_rmse"], r["rotation_mean_deg"]
+            print(f"| {m} | {a['mean']:.4f} ({a['min']:.4f}-{a['max']:.4f}) | {a['median']:.4f} | {rot['mean']:.3f} |")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ import numpy as np
 
 from .align import aligned_matches
 from .peers import match
+from .estimators import essential_params
 from .pose import ESSENTIAL_CONF, ESSENTIAL_PX, MIN_MATCHES
 
 #: The rendered corridor of the Rust VO test.
@@ -46,14 +47,20 @@ def load_sequence(root: Path = VO_DIR):
     return frames, k, poses
 
 
-def step_pose(p1: np.ndarray, p2: np.ndarray, k: np.ndarray, length: float):
-    """Pose of camera 2 in camera 1 (4x4) from matched pixels, with the given length; None on failure."""
+def step_pose(p1: np.ndarray, p2: np.ndarray, k: np.ndarray, length: float, seed: int | None = None):
+    """Pose of camera 2 in camera 1 (4x4) from matched pixels, with the given
+    length; None on failure. `seed` None: plain cv2.USAC_MAGSAC (the figures
+    of earlier runs); else the seeded estimator of `tools.train.estimators`."""
     if len(p1) < MIN_MATCHES:
         return None
     n1 = cv2.undistortPoints(p1.reshape(-1, 1, 2).astype(np.float64), k, None)
     n2 = cv2.undistortPoints(p2.reshape(-1, 1, 2).astype(np.float64), k, None)
     thr = ESSENTIAL_PX / np.mean([k[0, 0], k[1, 1]])
-    e, mask = cv2.findEssentialMat(n1, n2, np.eye(3), cv2.USAC_MAGSAC, ESSENTIAL_CONF, thr)
+    if seed is None:
+        e, mask = cv2.findEssentialMat(n1, n2, np.eye(3), cv2.USAC_MAGSAC, ESSENTIAL_CONF, thr)
+    else:
+        eye = np.eye(3)
+        e, mask = cv2.findEssentialMat(n1, n2, eye, eye, None, None, essential_params(thr, ESSENTIAL_CONF, seed))
     if e is None or e.shape != (3, 3):
         return None
     _, r, t, _ = cv2.recoverPose(e, n1, n2, np.eye(3), mask=mask)
@@ -69,12 +76,13 @@ def rotation_deg(m: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip((np.trace(m[:3, :3]) - 1.0) / 2.0, -1.0, 1.0))))
 
 
-def evaluate(extractor, sequence, align: bool = False) -> dict:
+def evaluate(extractor, sequence, align: bool = False, seed: int | None = None, features=None) -> dict:
     """VO metrics of `extractor` (img -> keypoints, descriptors) on a loaded
     sequence; with `align` each step uses the matches that align to
-    sub-pixel (`tools.train.align.aligned_matches`, the Rust `vo --align`)."""
+    sub-pixel (`tools.train.align.aligned_matches`, the Rust `vo --align`).
+    `seed` as `step_pose`; `features` reuses the frames' features."""
     frames, k, gt = sequence
-    features = [extractor(f) for f in frames]
+    features = [extractor(f) for f in frames] if features is None else features
     estimate = [gt[0]]
     rot_err, trans_err, true_rot, steps, failed = [], [], [], [], 0
     for i in range(len(frames) - 1):
@@ -85,7 +93,7 @@ def evaluate(extractor, sequence, align: bool = False) -> dict:
         p1, p2 = ka[pairs[:, 0]], kb[pairs[:, 1]]
         if align:
             p1, p2 = aligned_matches(frames[i], frames[i + 1], p1, p2)
-        rel = step_pose(p1, p2, k, length)
+        rel = step_pose(p1, p2, k, length, seed)
         if rel is None:
             failed += 1
             rel = np.eye(4)
@@ -106,3 +114,15 @@ def evaluate(extractor, sequence, align: bool = False) -> dict:
         "translation_fraction": float(np.mean(trans_err) / np.mean(steps)),
         "ate_rmse": ate, "ate_fraction": ate / path,
     }
+
+
+def evaluate_seeds(extractor, sequence, seeds: int, align: bool = False) -> dict:
+    """`evaluate` under estimator seeds 0..seeds-1 on one extraction: the
+    ATE and the mean rotation error per step, their mean, median, min, max."""
+    features = [extractor(f) for f in sequence[0]]
+    runs = [evaluate(extractor, sequence, align, s, features) for s in range(seeds)]
+    out = {"seeds": seeds, "failed_steps": int(sum(r["failed_steps"] for r in runs))}
+    for key in ("ate_rmse", "rotation_mean_deg"):
+        v = np.array([r[key] for r in runs])
+        out[key] = {"mean": float(v.mean()), "median": float(np.median(v)), "min": float(v.min()), "max": float(v.max())}
+    return out
