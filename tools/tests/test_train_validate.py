@@ -66,3 +66,9 @@ def test_fold_parsing():
     assert validate.parse_fold("6,-2") == (6.0, -2.0)
     with pytest.raises(Exception):
         validate.parse_fold("6")
+
+
+def test_no_homography_pairs_is_not_an_error():
+    r = validate.score(lambda img: None, [], [], 1)
+    assert r["homography"]["@3px"] == 0.0 and np.isnan(r["homography"]["corner_error_median"])
+    assert "pose" not in r

@@ -166,7 +166,7 @@ def accuracy(errors: list[list[float]]) -> dict:
     `errors` holds each pair's errors under seeds 0..S-1: the fraction is
     taken per seed, then its mean, min and max over the seeds.
     """
-    e = np.array(errors, np.float64).reshape(len(errors), -1)
+    e = np.array(errors, np.float64).reshape(len(errors), -1) if errors else np.zeros((0, 1))
     out = {}
     for t in THRESHOLDS:
         per_seed = (e <= t).mean(axis=0) if len(e) else np.zeros(1)

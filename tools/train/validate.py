@@ -101,8 +101,10 @@ def score(extractor, homographies: list, renders: list, seeds: int) -> dict:
         kb, db = extractor(b)
         pairs = match(da, db)
         pose[f"render-{i}"] = pose_errors(ka[pairs[:, 0]], kb[pairs[:, 1]], k, k, seeds, r, t)
-    out = {"homography": {**accuracy(errs), "corner_error_median": float(np.median(errs)),
-                          "match_precision": float(np.mean(prec)), "matches_mean": float(np.mean(nm))}}
+    nan = float("nan")
+    out = {"homography": {**accuracy(errs), "corner_error_median": float(np.median(errs)) if errs else nan,
+                          "match_precision": float(np.mean(prec)) if prec else nan,
+                          "matches_mean": float(np.mean(nm)) if nm else nan}}
     if pose:
         out["pose"] = seeded_auc(pose, AUC_DEG)
     return out
