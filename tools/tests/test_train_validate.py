@@ -48,18 +48,31 @@ def test_main_scores_a_checkpoint_and_writes_json(tmp_path):
     torch.save(LiftFeat().state_dict(), ck)
     out = tmp_path / "v.json"
     assert validate.main(["--checkpoint", str(ck), "--val-dir", str(val), "--pairs", "2", "--rendered", "1",
-                          "--seeds", "1", "--fold", "6,-2", "--min-side", "384", "--json", str(out)]) == 0
+                          "--seeds", "1", "--fold", "6,-2", "--min-side", "384", "--render-size", "160x120", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
     r = res["methods"][str(ck)]
     assert res["textures"] == 3 and res["fold"] == [6.0, -2.0] and res["min_side"] == 384
+    assert res["render_size"] == [160, 120]
     assert 0.0 <= r["homography"]["@3px"] <= r["homography"]["@7px"] <= 1.0
     assert 0.0 <= r["pose"]["auc@5"] <= r["pose"]["auc@20"] <= 1.0
     assert 0.0 <= r["cells"] <= 1.0
+    # Renders only: no homography pairs, no cell accuracy.
+    assert validate.main(["--checkpoint", str(ck), "--val-dir", str(val), "--pairs", "0", "--rendered", "1",
+                          "--seeds", "1", "--render-size", "160x120", "--json", str(out)]) == 0
+    r = json.loads(out.read_text())["methods"][str(ck)]
+    assert "cells" not in r and 0.0 <= r["pose"]["auc@5"] <= 1.0
 
 
 def test_missing_textures_are_a_clear_error(tmp_path, capsys):
     assert validate.main(["--checkpoint", str(tmp_path / "w.pth"), "--val-dir", str(tmp_path / "none")]) == 1
     assert "tools.data.fetch --val" in capsys.readouterr().out
+
+
+def test_size_parsing():
+    assert validate.parse_size("640x480") == (640, 480)
+    for bad in ("640", "0x480", "axb"):
+        with pytest.raises(validate.argparse.ArgumentTypeError):
+            validate.parse_size(bad)
 
 
 def test_fold_parsing():

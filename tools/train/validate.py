@@ -124,6 +124,17 @@ def parse_fold(text: str) -> tuple[float, float]:
     return a, b
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    """"640x480" -> (640, 480); both sides positive."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"want WIDTHxHEIGHT, got {text!r}") from None
+    if w < 1 or h < 1:
+        raise argparse.ArgumentTypeError(f"want positive sides, got {text!r}")
+    return w, h
+
+
 def summary_line(name: str, r: dict) -> str:
     """One markdown row: homography @3/5/7, corner error, pose AUC, cells."""
     h = r["homography"]
@@ -142,6 +153,8 @@ def main(argv=None) -> int:
     p.add_argument("--val-dir", type=Path, default=VAL_DIR)
     p.add_argument("--pairs", type=int, default=HOMOGRAPHY_PAIRS, help="synthetic homography pairs")
     p.add_argument("--rendered", type=int, default=RENDERED_PAIRS, help="rendered pose pairs")
+    p.add_argument("--render-size", type=parse_size, default=RENDER_SIZE, metavar="WxH",
+                   help=f"size of the rendered pairs (default {RENDER_SIZE[0]}x{RENDER_SIZE[1]})")
     p.add_argument("--seeds", type=int, default=VAL_SEEDS, help=f"estimator seeds (evaluation: {SEEDS})")
     p.add_argument("--peers", action="store_true", help="also score XFeat, ORB and SIFT")
     p.add_argument("--min-side", type=int, metavar="N",
@@ -161,9 +174,9 @@ def main(argv=None) -> int:
         print(f"error: {err}")
         return 1
     homographies = heldout_pairs(images, args.pairs, HELDOUT_CROP, seed=HOMOGRAPHY_SEED)
-    renders = rendered_pairs(images, args.rendered)
+    renders = rendered_pairs(images, args.rendered, size=args.render_size)
     res = {"textures": len(names), "pairs": args.pairs, "rendered": args.rendered, "seeds": args.seeds,
-           "fold": args.fold, "min_side": args.min_side, "methods": {}}
+           "fold": args.fold, "min_side": args.min_side, "render_size": list(args.render_size), "methods": {}}
     for ck in args.checkpoint:
         model = load_checkpoint(ck).eval()
         if args.fold is not None:
@@ -171,7 +184,8 @@ def main(argv=None) -> int:
         fwd = ForwardCache(model)
         with torch.no_grad():
             r = score(scaled(OursExtractor(fwd)), homographies, renders, args.seeds)
-            r["cells"] = heldout_accuracy(student_fn(model), homographies)["lifted"]
+            if homographies:
+                r["cells"] = heldout_accuracy(student_fn(model), homographies)["lifted"]
         res["methods"][str(ck)] = r
     if args.peers:
         for name, ext in (("xfeat", XFeatExtractor()), ("orb", CvExtractor("orb")), ("sift", CvExtractor("sift"))):
