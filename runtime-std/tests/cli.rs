@@ -2,6 +2,7 @@
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 
+use std::ffi::OsStr;
 use std::path::PathBuf;
 
 mod common;
@@ -19,16 +20,22 @@ fn scratch(name: &str) -> PathBuf {
     common::scratch("cli", name)
 }
 
+/// `liftfeat match` of the fixture pair with `extra` arguments.
+fn match_pair(extra: &[&OsStr]) -> std::process::Output {
+    let (left, right) = (image("left"), image("right"));
+    let mut args: Vec<&OsStr> = vec!["match".as_ref(), left.as_os_str(), right.as_os_str()];
+    args.extend_from_slice(extra);
+    liftfeat(&args)
+}
+
 #[test]
 fn match_prints_a_summary_and_writes_picture_and_json() {
     let dir = scratch("match");
     let (png, json) = (dir.join("m.png"), dir.join("m.json"));
-    let out = liftfeat(&[
-        "match".as_ref(),
-        image("left").as_os_str(),
-        image("right").as_os_str(),
+    let model = model();
+    let out = match_pair(&[
         "--model".as_ref(),
-        model().as_os_str(),
+        model.as_os_str(),
         "--top-k".as_ref(),
         "0".as_ref(),
         "--out".as_ref(),
@@ -102,16 +109,9 @@ fn extract_writes_an_npz_archive() {
 fn match_json(name: &str, extra: &[&str]) -> serde_json::Value {
     let dir = scratch(name);
     let json = dir.join("m.json");
-    let (left, right) = (image("left"), image("right"));
-    let mut args: Vec<&std::ffi::OsStr> = vec![
-        "match".as_ref(),
-        left.as_os_str(),
-        right.as_os_str(),
-        "--json".as_ref(),
-        json.as_os_str(),
-    ];
-    args.extend(extra.iter().map(std::ffi::OsStr::new));
-    let out = liftfeat(&args);
+    let mut args: Vec<&OsStr> = vec!["--json".as_ref(), json.as_os_str()];
+    args.extend(extra.iter().map(OsStr::new));
+    let out = match_pair(&args);
     assert!(
         out.status.success(),
         "{}",
@@ -150,28 +150,14 @@ fn min_side_runs_small_images_upscaled_and_reports_original_pixels() {
 
 #[test]
 fn min_side_above_the_pixel_limit_is_refused() {
-    let out = liftfeat(&[
-        "match".as_ref(),
-        image("left").as_os_str(),
-        image("right").as_os_str(),
-        "--model".as_ref(),
-        model().as_os_str(),
-        "--min-side".as_ref(),
-        "16384".as_ref(),
-    ]);
+    let out = match_pair(&["--min-side".as_ref(), "16384".as_ref()]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         stderr.contains("--min-side 16384 would scale 160x120") && stderr.contains("--max-pixels"),
         "{stderr}"
     );
-    let out = liftfeat(&[
-        "match".as_ref(),
-        image("left").as_os_str(),
-        image("right").as_os_str(),
-        "--min-side".as_ref(),
-        "0".as_ref(),
-    ]);
+    let out = match_pair(&["--min-side".as_ref(), "0".as_ref()]);
     assert!(!out.status.success());
 }
 
