@@ -37,6 +37,9 @@ PAIR = {"left": "bedroom_chair_left.png", "right": "bedroom_chair_right.png"}
 IMAGE_SIZE = (160, 120)
 #: Top-k used by the top-k fixture.
 FIXTURE_TOP_K = 100
+#: Longest side of the `ResizeMode::Fit` fixture (the CLI's `--min-side`):
+#: the 160x120 images are scaled up to 320x240, which pads to 256 rows.
+FIT_SIDE = 320
 #: Manifest format version.
 FORMAT_VERSION = 1
 #: Largest acceptable ONNX-vs-PyTorch difference before the generator refuses.
@@ -101,6 +104,25 @@ def decision_margins(logits, threshold=ref.DETECTION_THRESHOLD) -> dict:
     }
 
 
+def write_fit(writer, model, rgb: np.ndarray, side: str) -> None:
+    """`{side}/fit_keypoints`: float32 (x, y) in original pixels of the
+    reference run on `rgb` scaled to a longest side of FIT_SIDE in float
+    (`reference.preprocess_fit`), in the scaled image's row-major order;
+    `fit/size`: int32 (width, height) of the scaled image."""
+    h0, w0 = rgb.shape[:2]
+    longest = max(w0, h0)
+    fw, fh = ((v * FIT_SIDE + longest // 2) // longest for v in (w0, h0))
+    x = ref.preprocess_fit(rgb, fw, fh)
+    with torch.no_grad():
+        lifted, logits, normals = model(x)
+    f = ref.extract_from_outputs(lifted, logits, normals, (fh, fw))
+    k = f.keypoints.float().numpy()
+    sx, sy = fw / w0, fh / h0
+    back = np.stack([(k[:, 0] + 0.5) / sx - 0.5, (k[:, 1] + 0.5) / sy - 0.5], axis=1)
+    writer.add(f"{side}/fit_keypoints", back, np.float32)
+    writer.add("fit/size", np.array([fw, fh]), np.int32)
+
+
 def generate(out: pathlib.Path, checkpoint=None, seed=None, onnx=None) -> dict:
     """Write the fixtures of one model into ``out``; return the manifest.
 
@@ -143,6 +165,9 @@ def generate(out: pathlib.Path, checkpoint=None, seed=None, onnx=None) -> dict:
         writer.add(f"{side}/keypoint_normals", f.normals, np.float32)
         writer.add(f"{side}/topk_keypoints", top.keypoints, np.int32)
         writer.add(f"{side}/topk_scores", top.scores, np.float32)
+        if onnx is not None:
+            # A dynamic model: the upscaled run of the Rust `ResizeMode::Fit`.
+            write_fit(writer, model, rgb, side)
     pairs, sims = ref.match_mnn(features["left"].descriptors, features["right"].descriptors)
     writer.add("matches/pairs", pairs, np.int32)
     writer.add("matches/similarity", sims, np.float32)

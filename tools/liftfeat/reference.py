@@ -74,6 +74,25 @@ def preprocess(image: np.ndarray) -> torch.Tensor:
     return (x / PIXEL_MAX).mean(dim=1, keepdim=True)
 
 
+def preprocess_fit(image: np.ndarray, width: int, height: int) -> torch.Tensor:
+    """8-bit image -> (1, 1, Hp, Wp) input of the image scaled to `width` x
+    `height`, as the Rust `ResizeMode::Fit` does it (not part of the authors'
+    pipeline): the gray mean in [0, 1] first, then bilinear scaling with
+    half-pixel centres in float (no 8-bit rounding), then zero padding.
+    """
+    import cv2  # only this helper needs OpenCV
+
+    if image.dtype != np.uint8:
+        raise ValueError(f"expected an 8-bit image, got {image.dtype}")
+    gray = image.astype(np.float32) / PIXEL_MAX
+    if gray.ndim == 3:
+        gray = gray.mean(axis=2)
+    scaled = cv2.resize(gray, (width, height), interpolation=cv2.INTER_LINEAR)
+    hp, wp = padded_size(height, width)
+    x = torch.from_numpy(np.ascontiguousarray(scaled))[None, None]
+    return F.pad(x, (0, wp - width, 0, hp - height))
+
+
 def heatmap(logits: torch.Tensor) -> torch.Tensor:
     """Keypoint logits (1, 65, h, w) -> score map (H, W) = (8h, 8w).
 

@@ -208,7 +208,8 @@ def main(argv=None) -> None:
                         "or as the dataset gives it")
     p.add_argument("--min-side", type=int, metavar="N",
                    help="run every method on images scaled up so their longest side is at least N px "
-                        "(peers.MinSide, the CLI's --min-side); larger images are unchanged")
+                        "(ours in float as the CLI's --min-side, the peers on 8 bits: peers.MinSide); "
+                        "larger images are unchanged")
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
     if args.min_side is not None and args.min_side < 1:
@@ -225,14 +226,17 @@ def main(argv=None) -> None:
     thr = {} if args.threshold is None else {"threshold": args.threshold}
     res["ours_threshold"] = args.threshold if args.threshold is not None else 0.1
     fwd = ForwardCache(model)
-    methods = {"ours (lifted R)": OursExtractor(fwd, **thr), "ours (raw M)": OursExtractor(fwd, "raw", **thr),
-               **({} if args.extra_threshold is None else {
-                   f"ours (lifted R, thr {args.extra_threshold})": OursExtractor(fwd, threshold=args.extra_threshold),
-                   f"ours (raw M, thr {args.extra_threshold})": OursExtractor(fwd, "raw", threshold=args.extra_threshold)}),
+    ms = {"min_side": args.min_side}
+    peer = (lambda ext: ext) if args.min_side is None else (lambda ext: MinSide(ext, args.min_side))
+    extra = args.extra_threshold
+    methods = {"ours (lifted R)": OursExtractor(fwd, **thr, **ms),
+               "ours (raw M)": OursExtractor(fwd, "raw", **thr, **ms),
+               **({} if extra is None else {
+                   f"ours (lifted R, thr {extra})": OursExtractor(fwd, threshold=extra, **ms),
+                   f"ours (raw M, thr {extra})": OursExtractor(fwd, "raw", threshold=extra, **ms)}),
                **({} if args.skip_peers else {
-                   "xfeat": XFeatExtractor(), "orb": CvExtractor("orb"), "sift": CvExtractor("sift")})}
-    if args.min_side is not None:
-        methods = {name: MinSide(ext, args.min_side) for name, ext in methods.items()}
+                   "xfeat": peer(XFeatExtractor()), "orb": peer(CvExtractor("orb")),
+                   "sift": peer(CvExtractor("sift"))})}
     res["min_side"] = args.min_side
     sets = {}
     if "homography" in args.parts:

@@ -25,41 +25,58 @@ def _gray(img: np.ndarray) -> np.ndarray:
 
 
 class ForwardCache:
-    """Network outputs of the last `size` images seen (by identity), so that
-    descriptor variants share one forward."""
+    """Network outputs of the last `size` inputs seen (an image by identity,
+    with the size it was scaled to), so that descriptor variants share one
+    forward."""
 
     def __init__(self, model, size: int = 128):
         self.model = model.eval()
         self.size = size
-        self.items: list[tuple[np.ndarray, torch.Tensor, object]] = []
+        self.items: list[tuple[tuple, torch.Tensor, object]] = []
 
     @torch.no_grad()
-    def __call__(self, img: np.ndarray):
-        for key, x, out in self.items:
-            if key is img:
+    def __call__(self, img: np.ndarray, scaled_to: tuple[int, int] | None = None):
+        """(input, outputs) of `img`, or of `img` scaled to (width, height)
+        as the Rust `ResizeMode::Fit` (`reference.preprocess_fit`)."""
+        for (key, size), x, out in self.items:
+            if key is img and size == scaled_to:
                 return x, out
-        x = reference.preprocess(img)
+        x = reference.preprocess(img) if scaled_to is None else reference.preprocess_fit(img, *scaled_to)
         out = self.model.forward_train(x)
-        self.items = [(img, x, out), *self.items][: self.size]
+        self.items = [((img, scaled_to), x, out), *self.items][: self.size]
         return x, out
 
 
 class OursExtractor:
-    """Reference pipeline: threshold 0.1, NMS, top-4096, bicubic R (or raw M)."""
+    """Reference pipeline: threshold 0.1, NMS, top-4096, bicubic R (or raw M).
+
+    With `min_side`, an image whose longest side is shorter is scaled up to
+    it in float, exactly as the Rust runtime's `--min-side` (keypoints in
+    original pixels); `MinSide` does the same for any extractor on 8 bits.
+    """
 
     def __init__(self, forward: ForwardCache, descriptors: str = "lifted",
-                 threshold: float = reference.DETECTION_THRESHOLD):
+                 threshold: float = reference.DETECTION_THRESHOLD, min_side: int | None = None):
         self.forward = forward
         self.descriptors = descriptors
         self.threshold = threshold
+        self.min_side = min_side
 
     @torch.no_grad()
     def __call__(self, img: np.ndarray):
-        x, out = self.forward(img)
-        kps, _ = reference.detect(out.logits, img.shape[:2], self.threshold, top_k=TOP_K)
+        h, w = img.shape[:2]
+        scaled = None
+        if self.min_side is not None and max(w, h) < self.min_side:
+            scaled = scaled_to_longest_side(w, h, self.min_side)
+        x, out = self.forward(img, scaled)
+        run_hw = (h, w) if scaled is None else (scaled[1], scaled[0])
+        kps, _ = reference.detect(out.logits, run_hw, self.threshold, top_k=TOP_K)
         desc_map = out.lifted if self.descriptors == "lifted" else F.normalize(out.raw, dim=1)
         desc = reference.sample_descriptors(desc_map, kps, x.shape[2:])
-        return kps.float().numpy(), desc
+        k = kps.float().numpy()
+        if scaled is not None:
+            k = to_original(k, scaled[0] / w, scaled[1] / h)
+        return k, desc
 
 
 class XFeatExtractor:
@@ -95,11 +112,18 @@ def scaled_to_longest_side(width: int, height: int, side: int) -> tuple[int, int
     return tuple(max(1, (v * side + longest // 2) // longest) for v in (width, height))
 
 
+def to_original(kps: np.ndarray, sx: float, sy: float) -> np.ndarray:
+    """Keypoints (N x 2) of an image scaled by (sx, sy) in original pixels
+    (pixel centres at integer coordinates, as the Rust `Placement`)."""
+    return np.stack([(kps[:, 0] + 0.5) / sx - 0.5, (kps[:, 1] + 0.5) / sy - 0.5], axis=1).astype(np.float32)
+
+
 class MinSide:
-    """Any extractor run on the image scaled up (bilinear, half-pixel
-    centres: the Rust `ResizeMode::Fit`) so its longest side is at least
-    `min_side`; keypoints are mapped back to original pixels. Images that
-    are large enough pass through unchanged (the CLI's `--min-side`)."""
+    """Any extractor run on the 8-bit image scaled up (bilinear, half-pixel
+    centres) so its longest side is at least `min_side`; keypoints are
+    mapped back to original pixels. Images that are large enough pass
+    through unchanged. For the peers: our model's own `min_side` scales in
+    float, exactly as the Rust runtime's `--min-side`."""
 
     def __init__(self, extractor, min_side: int):
         self.extractor = extractor
@@ -112,9 +136,7 @@ class MinSide:
         rw, rh = scaled_to_longest_side(w, h, self.min_side)
         kps, desc = self.extractor(cv2.resize(img, (rw, rh), interpolation=cv2.INTER_LINEAR))
         kps = np.asarray(kps, np.float32).reshape(-1, 2)
-        sx, sy = rw / w, rh / h
-        back = np.stack([(kps[:, 0] + 0.5) / sx - 0.5, (kps[:, 1] + 0.5) / sy - 0.5], axis=1)
-        return back.astype(np.float32), desc
+        return to_original(kps, rw / w, rh / h), desc
 
 
 def match(desc1, desc2) -> np.ndarray:

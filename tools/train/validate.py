@@ -159,7 +159,7 @@ def main(argv=None) -> int:
     p.add_argument("--peers", action="store_true", help="also score XFeat, ORB and SIFT")
     p.add_argument("--min-side", type=int, metavar="N",
                    help="run every method on images scaled up so their longest side is at least N px "
-                        "(peers.MinSide, the CLI's --min-side)")
+                        "(ours in float as the CLI's --min-side, the peers on 8 bits: peers.MinSide)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
@@ -167,7 +167,7 @@ def main(argv=None) -> int:
         p.error("--min-side must be at least 1")
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(1)
-    scaled = (lambda ext: ext) if args.min_side is None else (lambda ext: MinSide(ext, args.min_side))
+    peer = (lambda ext: ext) if args.min_side is None else (lambda ext: MinSide(ext, args.min_side))
     try:
         images, names = load_validation(args.val_dir)
     except FileNotFoundError as err:
@@ -183,13 +183,13 @@ def main(argv=None) -> int:
             fold(model, *args.fold)
         fwd = ForwardCache(model)
         with torch.no_grad():
-            r = score(scaled(OursExtractor(fwd)), homographies, renders, args.seeds)
+            r = score(OursExtractor(fwd, min_side=args.min_side), homographies, renders, args.seeds)
             if homographies:
                 r["cells"] = heldout_accuracy(student_fn(model), homographies)["lifted"]
         res["methods"][str(ck)] = r
     if args.peers:
         for name, ext in (("xfeat", XFeatExtractor()), ("orb", CvExtractor("orb")), ("sift", CvExtractor("sift"))):
-            res["methods"][name] = score(scaled(ext), homographies, renders, args.seeds)
+            res["methods"][name] = score(peer(ext), homographies, renders, args.seeds)
     print("| method | H@3 | H@5 | H@7 | corner err (px) | match prec. | pose AUC@5 | @10 | @20 | cells |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name, r in res["methods"].items():

@@ -10,7 +10,7 @@
 
 use liftfeat::{
     ExtractConfig, Extractor, Features, Image, MatchOptions, Matcher, Matches, Model, ModelConfig,
-    DEFAULT_MAX_PIXELS,
+    ResizeMode, DEFAULT_MAX_PIXELS,
 };
 use liftfeat_core::backend::Backend;
 use liftfeat_core::view::Logits;
@@ -30,6 +30,9 @@ const NETWORK_TOL: f32 = 1e-3;
 /// 1e-3 with the seeded model: another convolution summation order on
 /// logits of magnitude ~10); the keypoint-level effect is checked by (3).
 const LOGIT_TOL: f32 = 1e-2;
+/// Largest accepted difference of keypoints mapped back from a scaled
+/// image, in original pixels (f32 against float64 arithmetic).
+const FIT_TOL: f32 = 1e-4;
 /// Sides of the fixture pair, matched left -> right.
 const SIDES: [&str; 2] = ["left", "right"];
 
@@ -292,6 +295,32 @@ fn trained_top_k_on_pytorch_tensors_matches_the_reference() {
 #[test]
 fn trained_tract_pipeline_from_the_pngs_matches_the_reference() {
     tract_pipeline_from_the_pngs(&trained());
+}
+
+/// (4) `ResizeMode::Fit` (the CLI's `--min-side`): the whole pipeline on the
+/// PNGs scaled up to the fixture's `fit/size` keeps the reference's
+/// keypoints, in original pixels. Only the trained fixture has them: its
+/// model is the shipped dynamic one.
+#[test]
+fn trained_fit_mode_from_the_pngs_matches_the_reference() {
+    let f = trained();
+    let size = f.i32("fit/size").data;
+    let (w, h) = (size[0] as usize, size[1] as usize);
+    let model = Model::from_path(f.model_path(), ModelConfig::for_image(w, h)).unwrap();
+    let config = parity_config(&f).with_resize(ResizeMode::Fit);
+    let mut ex = Extractor::new(model, config).unwrap();
+    for side in SIDES {
+        let out = ex.extract(&image(&f, side)).unwrap();
+        let want = f.f32(&format!("{side}/fit_keypoints")).data;
+        let got: Vec<f32> = out.keypoints().iter().flat_map(|k| [k.x, k.y]).collect();
+        assert_eq!(got.len(), want.len(), "{side}: keypoint count");
+        let d = max_abs_diff(&got, &want);
+        eprintln!(
+            "(4) {side}: {} keypoints at {w}x{h}, max abs diff {d:e} px",
+            out.len()
+        );
+        assert!(d <= FIT_TOL, "{side}: keypoints differ by {d:e} px");
+    }
 }
 
 #[test]
