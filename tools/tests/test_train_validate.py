@@ -13,6 +13,9 @@ from tools.render.textures import make_texture  # noqa: E402
 from tools.train import validate  # noqa: E402
 from tools.train.pose import pose_errors  # noqa: E402
 
+#: Noise (px) put on exact matches for the alignment to remove.
+NOISE_PX = 1.5
+
 
 def _texture(seed, side=320):
     rng = np.random.default_rng(seed)
@@ -85,3 +88,20 @@ def test_no_homography_pairs_is_not_an_error():
     r = validate.score(lambda img: None, [], [], 1)
     assert r["homography"]["@3px"] == 0.0 and np.isnan(r["homography"]["corner_error_median"])
     assert "pose" not in r
+
+
+def test_align_moves_noisy_matches_back_to_the_true_pose():
+    rng = np.random.default_rng(3)
+    pair = random_pair(rng, [make_texture(_texture(s)) for s in range(2)], size=(160, 120))
+    r, t = validate.rendered_truth(pair)
+    ys, xs = np.nonzero(pair.valid01)
+    pick = np.random.default_rng(0).choice(len(xs), size=min(300, len(xs)), replace=False)
+    p0 = np.stack([xs[pick], ys[pick]], axis=1).astype(np.float32)
+    p1 = pair.xy01[ys[pick], xs[pick]].astype(np.float32)
+    p1 = p1 + np.random.default_rng(1).uniform(-NOISE_PX, NOISE_PX, p1.shape).astype(np.float32)
+    kps = {id(pair.image0): p0, id(pair.image1): p1}
+    eye = np.eye(len(p0), dtype=np.float32)
+    renders = [(pair.image0, pair.image1, pair.k, r, t)]
+    plain = validate.score(lambda img: (kps[id(img)], eye), [], renders, 2)
+    aligned = validate.score(lambda img: (kps[id(img)], eye), [], renders, 2, align=True)
+    assert aligned["pose"]["median_deg"] < plain["pose"]["median_deg"]

@@ -112,19 +112,29 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
-def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, seed: int = 0,
-               r_gt: np.ndarray | None = None, t_gt: np.ndarray = T_GT) -> float:
-    """Pose error (degrees) of the essential matrix estimated from matched pixels,
-    against the truth x2 = r_gt x1 + t (r_gt None: the identity of a rectified pair)."""
+def estimate_essential(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, seed: int = 0):
+    """(n1, n2, E, inlier mask) of the seeded USAC_MAGSAC essential matrix of
+    matched pixels (n1, n2: normalised coordinates), or None when it fails."""
     if len(p1) < MIN_MATCHES:
-        return FAILED_DEG
+        return None
     n1 = cv2.undistortPoints(p1.reshape(-1, 1, 2).astype(np.float64), k1, None)
     n2 = cv2.undistortPoints(p2.reshape(-1, 1, 2).astype(np.float64), k2, None)
     thr = ESSENTIAL_PX / np.mean([k1[0, 0], k1[1, 1], k2[0, 0], k2[1, 1]])
     eye = np.eye(3)
     e, mask = cv2.findEssentialMat(n1, n2, eye, eye, None, None, essential_params(thr, ESSENTIAL_CONF, seed))
     if e is None or e.shape != (3, 3):
+        return None
+    return n1, n2, e, mask
+
+
+def pose_error(p1: np.ndarray, p2: np.ndarray, k1: np.ndarray, k2: np.ndarray, seed: int = 0,
+               r_gt: np.ndarray | None = None, t_gt: np.ndarray = T_GT) -> float:
+    """Pose error (degrees) of the essential matrix estimated from matched pixels,
+    against the truth x2 = r_gt x1 + t (r_gt None: the identity of a rectified pair)."""
+    est = estimate_essential(p1, p2, k1, k2, seed)
+    if est is None:
         return FAILED_DEG
+    n1, n2, e, mask = est
     _, r, t, _ = cv2.recoverPose(e, n1, n2, np.eye(3), mask=mask)
     r_rel = r if r_gt is None else r_gt.T @ r
     r_err = float(np.degrees(np.arccos(np.clip((np.trace(r_rel) - 1) / 2, -1.0, 1.0))))

@@ -15,6 +15,9 @@ is an evaluation file, so choosing a snapshot here leaves the evaluation of
   relative pose AUC at 5/10/20 degrees (essential matrix, USAC_MAGSAC).
 
 Every method uses the same matcher and estimators as `tools.train.eval`.
+With `--align` every method's matches are refined by patch alignment, as
+`tools.train.eval --align`: guided alignment for the homographies,
+translation-only alignment for the poses (`tools.train.align`).
 `--fold` applies a calibration (`tools.train.calibrate`) in memory to raw
 snapshots; the shipped file is already folded.
 """
@@ -34,6 +37,7 @@ from tools.render.camera import relative_pose
 from tools.render.pair import random_pair
 from tools.render.textures import make_texture
 
+from .align import aligned_matches
 from .calibrate import fold
 from .estimators import SEEDS
 from .eval import THRESHOLDS, accuracy, corner_error, estimate
@@ -86,12 +90,13 @@ def rendered_pairs(images: list[np.ndarray], count: int, seed: int = RENDER_SEED
     return out
 
 
-def score(extractor, homographies: list, renders: list, seeds: int) -> dict:
-    """Homography and pose figures of one extractor on the validation pairs."""
+def score(extractor, homographies: list, renders: list, seeds: int, align: bool = False) -> dict:
+    """Homography and pose figures of one extractor on the validation pairs;
+    with `align` its matches are refined by patch alignment first."""
     errs, prec, nm = [], [], []
     for p in homographies:
         a, b = to8(p.img1), to8(p.img2)
-        hs, n, q = estimate(extractor, a, b, p.h_1to2, seeds)
+        hs, n, q = estimate(extractor, a, b, p.h_1to2, seeds, align)
         errs.append([corner_error(h, p.h_1to2, a.shape[:2]) for h in hs])
         prec.append(q)
         nm.append(n)
@@ -100,7 +105,10 @@ def score(extractor, homographies: list, renders: list, seeds: int) -> dict:
         ka, da = extractor(a)
         kb, db = extractor(b)
         pairs = match(da, db)
-        pose[f"render-{i}"] = pose_errors(ka[pairs[:, 0]], kb[pairs[:, 1]], k, k, seeds, r, t)
+        p1, p2 = ka[pairs[:, 0]], kb[pairs[:, 1]]
+        if align:
+            p1, p2 = aligned_matches(a, b, p1, p2)
+        pose[f"render-{i}"] = pose_errors(p1, p2, k, k, seeds, r, t)
     nan = float("nan")
     out = {"homography": {**accuracy(errs), "corner_error_median": float(np.median(errs)) if errs else nan,
                           "match_precision": float(np.mean(prec)) if prec else nan,
@@ -160,6 +168,8 @@ def main(argv=None) -> int:
     p.add_argument("--min-side", type=int, metavar="N",
                    help="run every method on images scaled up so their longest side is at least N px "
                         "(ours in float as the CLI's --min-side, the peers on 8 bits: peers.MinSide)")
+    p.add_argument("--align", action="store_true",
+                   help="refine every method's matches by patch alignment (as tools.train.eval --align)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)
@@ -176,20 +186,21 @@ def main(argv=None) -> int:
     homographies = heldout_pairs(images, args.pairs, HELDOUT_CROP, seed=HOMOGRAPHY_SEED)
     renders = rendered_pairs(images, args.rendered, size=args.render_size)
     res = {"textures": len(names), "pairs": args.pairs, "rendered": args.rendered, "seeds": args.seeds,
-           "fold": args.fold, "min_side": args.min_side, "render_size": list(args.render_size), "methods": {}}
+           "fold": args.fold, "min_side": args.min_side, "align": args.align,
+           "render_size": list(args.render_size), "methods": {}}
     for ck in args.checkpoint:
         model = load_checkpoint(ck).eval()
         if args.fold is not None:
             fold(model, *args.fold)
         fwd = ForwardCache(model)
         with torch.no_grad():
-            r = score(OursExtractor(fwd, min_side=args.min_side), homographies, renders, args.seeds)
+            r = score(OursExtractor(fwd, min_side=args.min_side), homographies, renders, args.seeds, args.align)
             if homographies:
                 r["cells"] = heldout_accuracy(student_fn(model), homographies)["lifted"]
         res["methods"][str(ck)] = r
     if args.peers:
         for name, ext in (("xfeat", XFeatExtractor()), ("orb", CvExtractor("orb")), ("sift", CvExtractor("sift"))):
-            res["methods"][name] = score(peer(ext), homographies, renders, args.seeds)
+            res["methods"][name] = score(peer(ext), homographies, renders, args.seeds, args.align)
     print("| method | H@3 | H@5 | H@7 | corner err (px) | match prec. | pose AUC@5 | @10 | @20 | cells |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name, r in res["methods"].items():
