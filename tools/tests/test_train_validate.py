@@ -23,7 +23,8 @@ def _texture(seed, side=320):
     return cv2.normalize(noise, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
 
 
-def test_rendered_truth_agrees_with_the_exact_correspondences():
+def _exact_render():
+    """A rendered pair, its (R, t) and 300 exact correspondences (p0, p1)."""
     rng = np.random.default_rng(3)
     pair = random_pair(rng, [make_texture(_texture(s)) for s in range(2)], size=(160, 120))
     r, t = validate.rendered_truth(pair)
@@ -31,6 +32,11 @@ def test_rendered_truth_agrees_with_the_exact_correspondences():
     pick = np.random.default_rng(0).choice(len(xs), size=min(300, len(xs)), replace=False)
     p0 = np.stack([xs[pick], ys[pick]], axis=1).astype(np.float64)
     p1 = pair.xy01[ys[pick], xs[pick]].astype(np.float64)
+    return pair, r, t, p0, p1
+
+
+def test_rendered_truth_agrees_with_the_exact_correspondences():
+    pair, r, t, p0, p1 = _exact_render()
     errors = pose_errors(p0, p1, pair.k, pair.k, seeds=2, r_gt=r, t_gt=t)
     assert max(errors) < 1.0
     # This pair turns by about 13 degrees, so the inverse motion or the stereo
@@ -91,14 +97,8 @@ def test_no_homography_pairs_is_not_an_error():
 
 
 def test_align_moves_noisy_matches_back_to_the_true_pose():
-    rng = np.random.default_rng(3)
-    pair = random_pair(rng, [make_texture(_texture(s)) for s in range(2)], size=(160, 120))
-    r, t = validate.rendered_truth(pair)
-    ys, xs = np.nonzero(pair.valid01)
-    pick = np.random.default_rng(0).choice(len(xs), size=min(300, len(xs)), replace=False)
-    p0 = np.stack([xs[pick], ys[pick]], axis=1).astype(np.float32)
-    p1 = pair.xy01[ys[pick], xs[pick]].astype(np.float32)
-    p1 = p1 + np.random.default_rng(1).uniform(-NOISE_PX, NOISE_PX, p1.shape).astype(np.float32)
+    pair, r, t, p0, p1 = _exact_render()
+    p1 = p1 + np.random.default_rng(1).uniform(-NOISE_PX, NOISE_PX, p1.shape)
     kps = {id(pair.image0): p0, id(pair.image1): p1}
     eye = np.eye(len(p0), dtype=np.float32)
     renders = [(pair.image0, pair.image1, pair.k, r, t)]
