@@ -17,7 +17,8 @@ of motorcycle's ground truth; pose on rectified pairs alone rewards any
 row-aligned matches); (4) the mean angle between our normal head and
 the finite-difference normals of motorcycle's ground-truth depth; (5)
 frame-to-frame VO on the rendered corridor of the Rust VO test
-(:mod:`tools.train.vo_eval`: rotation, translation and ATE errors).
+(:mod:`tools.train.vo_eval`: rotation, translation and ATE errors); (6)
+the issue's bar, every pair pooled (:mod:`tools.train.bar`).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from .estimators import SEEDS, homography_params
 from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, match_precision, pose_errors, seeded_auc,
                    stereo_pairs)
 from .align import aligned_matches, guided_homography
+from .bar import bar_summary, print_bar
 from .peers import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
 from .teacher import XFeatTeacher
 from . import vo_eval
@@ -164,7 +166,8 @@ def accuracy(errors: list[list[float]]) -> dict:
     """Fraction of pairs under each corner-error threshold.
 
     `errors` holds each pair's errors under seeds 0..S-1: the fraction is
-    taken per seed, then its mean, min and max over the seeds.
+    taken per seed, then its mean, min and max over the seeds; the per-seed
+    and per-pair lists are what `tools.train.bar` pools and resamples.
     """
     e = np.array(errors, np.float64).reshape(len(errors), -1) if errors else np.zeros((0, 1))
     out = {}
@@ -172,6 +175,8 @@ def accuracy(errors: list[list[float]]) -> dict:
         per_seed = (e <= t).mean(axis=0) if len(e) else np.zeros(1)
         out[f"@{t}px"] = float(per_seed.mean())
         out[f"@{t}px_min"], out[f"@{t}px_max"] = float(per_seed.min()), float(per_seed.max())
+        out[f"@{t}px_per_seed"] = [float(v) for v in per_seed]
+        out[f"@{t}px_per_pair"] = [float(v) for v in (e <= t).mean(axis=1)] if len(e) else []
     return out
 
 
@@ -254,7 +259,7 @@ def main(argv=None) -> None:
                 nm.append(n)
                 prec.append(q)
             res["homography"][set_name][m_name] = {"corner_error_median": float(np.median(errs)),
-                                                   "seeds": args.seeds,
+                                                   "seeds": args.seeds, "pairs": len(items),
                                                    "matches_mean": float(np.mean(nm)),
                                                    "match_precision": float(np.mean(prec)), **accuracy(errs)}
     res["oakd_calibration"] = args.oakd_calibration
@@ -271,8 +276,10 @@ def main(argv=None) -> None:
     normal = motorcycle_normal_error(model, args.eval_dir) if "normal" in args.parts else None
     if normal is not None:
         res["motorcycle_normal_angle_deg"] = normal
+    res["bar"] = bar_summary(res)
     print(json.dumps(res, indent=1))
     print_table(res)
+    print_bar(res["bar"])
     if args.json:
         args.json.write_text(json.dumps(res, indent=1))
 
