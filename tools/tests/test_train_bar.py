@@ -85,7 +85,7 @@ def test_bar_met_when_pooled_ahead_and_exceptions_listed():
     assert s["met"] is True
     assert s["comparison"]["sift"]["homography @3px"]["ahead"]
     joined = "\n".join(s["exceptions"])
-    assert "suzanne @3px: sift 1.000 > ours 0.000" in joined
+    assert "suzanne @3px: sift 1.0000 > ours 0.0000" in joined
     assert "motorcycle median error: sift 1.00 deg < ours 2.00 deg" in joined
     assert "orb" not in joined
 

@@ -176,7 +176,7 @@ def _exceptions(res: dict, ours: str, peers) -> list[str]:
             for t in H_THRESHOLDS:
                 a, b = ms[ours][f"@{t}px"], ms[peer][f"@{t}px"]
                 if b > a:
-                    lines.append(f"homography {name} @{t}px: {peer} {b:.3f} > ours {a:.3f}")
+                    lines.append(f"homography {name} @{t}px: {peer} {b:.4f} > ours {a:.4f}")
     pose = res.get("pose", {})
     for peer in peers:
         if ours not in pose or peer not in pose:
