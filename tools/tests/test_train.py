@@ -252,6 +252,9 @@ def test_homography_accuracy_is_per_seed_then_averaged():
     a = accuracy([[1.0, 4.0], [2.0, 2.0]])
     assert a["@3px"] == pytest.approx(0.75) and a["@3px_min"] == 0.5 and a["@3px_max"] == 1.0
     assert a["@5px"] == 1.0
+    # Seed 0 has both pairs under 3 px, seed 1 only the second.
+    assert a["@3px_per_seed"] == [1.0, 0.5]
+    assert a["@3px_per_pair"] == [0.5, 1.0]
 
 
 def test_seeded_auc_averages_per_seed_aucs():

@@ -153,3 +153,8 @@ def test_bootstrap_needs_per_pair_lists():
     assert bar.bootstrap_homography(res["homography"], bar.OURS, "sift")["@3px"] is None
     s = bar.bar_summary(res)
     assert s["comparison"]["sift"]["homography @3px"]["resamples_ahead"] is None
+
+
+def test_thresholds_match_the_evaluation():
+    from tools.train import eval as evaluation
+    assert bar.H_THRESHOLDS == evaluation.THRESHOLDS
