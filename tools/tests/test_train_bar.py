@@ -158,3 +158,19 @@ def test_bootstrap_needs_per_pair_lists():
 def test_thresholds_match_the_evaluation():
     from tools.train import eval as evaluation
     assert bar.H_THRESHOLDS == evaluation.THRESHOLDS
+
+
+def test_diag_adds_jittered_motorcycle_figures():
+    draws = [{"motorcycle_deg": 0.3, "oak-d": {"auc@5": 0.5}}, {"motorcycle_deg": 0.5, "oak-d": {"auc@5": 0.4}}]
+    diag = {"jitter_px": 0.05, "methods": {
+        "ours": {"stereo": {"jittered": draws}},
+        "sift": {"stereo": {"jittered": [{"motorcycle_deg": 1.1, "oak-d": {"auc@5": 0.2}}]}}}}
+    s = bar.bar_summary(results(sift_moto=1.0), diag=diag)
+    ours = s["jittered"]["methods"][bar.OURS]
+    assert ours["motorcycle_deg"] == pytest.approx(0.4) and ours["oak-d_auc@5"] == pytest.approx(0.45)
+    assert ours["draws"] == 2
+    moto = [line for line in s["exceptions"] if "motorcycle" in line]
+    assert moto == ["pose motorcycle median error: sift 1.00 deg < ours 2.00 deg "
+                    "(keypoints jittered by +-0.05 px, pose_diag: sift 1.10, ours 0.40)"]
+    # The verdict stays on the plain figures.
+    assert s["met"] == bar.bar_summary(results(sift_moto=1.0))["met"]

@@ -1,6 +1,6 @@
 """The bar of the training issue, read from one evaluation's results.
 
-    python -m tools.train.bar RESULTS.json [--ours "ours (lifted R)"] [--json bar.json]
+    python -m tools.train.bar RESULTS.json [--diag POSE_DIAG.json] [--ours "ours (lifted R)"] [--json bar.json]
 
 `tools.train.eval` writes the results (and calls `bar_summary` itself). The
 bar is "better than ORB and SIFT on homography accuracy and on pose". This
@@ -21,7 +21,10 @@ draws in which ours is ahead.
 
 A pooled figure says little about one pair, so the summary also lists every
 per-set figure where a peer is ahead of ours (`exceptions`): the verdict
-never hides them.
+never hides them. Given a `tools.train.pose_diag` JSON (`--diag`), the
+motorcycle line also gives each method's error with its keypoints jittered
+(a diagnosis of the estimator on whole pixels; the verdict stays on the
+plain figures).
 """
 
 from __future__ import annotations
@@ -46,6 +49,8 @@ SYNTHETIC_PREFIX = "synthetic"
 MOTORCYCLE = "motorcycle"
 #: Bootstrap draws of the pairs, and their seed.
 RESAMPLES, RESAMPLE_SEED = 1000, 0
+#: `tools.train.pose_diag`'s method names, as `tools.train.eval` names them.
+DIAG_NAMES = {"ours": OURS, "raw": "ours (raw M)", "xfeat": "xfeat", "orb": "orb", "sift": "sift"}
 
 
 def _span(values) -> dict:
@@ -164,7 +169,32 @@ def _compare(ours: dict, peer: dict) -> dict:
             "ranges_apart": apart}
 
 
-def _exceptions(res: dict, ours: str, peers) -> list[str]:
+def jittered_pose(diag: dict) -> dict:
+    """Per method (eval's names), from a pose_diag JSON: motorcycle's median
+    error and OAK-D's AUC@5 with every keypoint jittered, mean over the noise
+    draws (None where absent)."""
+    out = {}
+    for name, r in diag.get("methods", {}).items():
+        draws = r.get("stereo", {}).get("jittered") or []
+        moto = [d["motorcycle_deg"] for d in draws if "motorcycle_deg" in d]
+        oak = [d["oak-d"]["auc@5"] for d in draws if "oak-d" in d]
+        out[DIAG_NAMES.get(name, name)] = {"motorcycle_deg": float(np.mean(moto)) if moto else None,
+                                           "oak-d_auc@5": float(np.mean(oak)) if oak else None,
+                                           "draws": len(draws)}
+    return out
+
+
+def _moto_note(jitter: dict | None, jitter_px, ours: str, peer: str) -> str:
+    """' (jittered ...)' for the motorcycle line, or '' without both methods."""
+    if not jitter:
+        return ""
+    a, b = jitter.get(ours, {}).get("motorcycle_deg"), jitter.get(peer, {}).get("motorcycle_deg")
+    if a is None or b is None:
+        return ""
+    return f" (keypoints jittered by +-{jitter_px} px, pose_diag: {peer} {b:.2f}, ours {a:.2f})"
+
+
+def _exceptions(res: dict, ours: str, peers, jitter: dict | None = None, jitter_px=None) -> list[str]:
     """Per-set figures where a peer is ahead of ours (a line each)."""
     lines = []
     for name, ms in res.get("homography", {}).items():
@@ -187,15 +217,18 @@ def _exceptions(res: dict, ours: str, peers) -> list[str]:
                 lines.append(f"pose oak-d AUC@{t}: {peer} {b:.3f} > ours {a:.3f}")
         a, b = pose[ours].get("motorcycle_deg"), pose[peer].get("motorcycle_deg")
         if a is not None and b is not None and b < a:
-            lines.append(f"pose {MOTORCYCLE} median error: {peer} {b:.2f} deg < ours {a:.2f} deg")
+            lines.append(f"pose {MOTORCYCLE} median error: {peer} {b:.2f} deg < ours {a:.2f} deg"
+                         + _moto_note(jitter, jitter_px, ours, peer))
     return lines
 
 
-def bar_summary(res: dict, ours: str = OURS, peers=BAR_PEERS, synthetic_pairs: int | None = None) -> dict:
+def bar_summary(res: dict, ours: str = OURS, peers=BAR_PEERS, synthetic_pairs: int | None = None,
+                diag: dict | None = None) -> dict:
     """The pooled figures of every method, ours against each bar peer, the
     verdict and the per-set exceptions. Parts missing from `res` are left out;
     the verdict is None unless both homography and pose are present.
-    `synthetic_pairs` sizes synthetic sets of results that do not record it."""
+    `synthetic_pairs` sizes synthetic sets of results that do not record it;
+    `diag`, a pose_diag JSON, adds its jittered figures (`jittered`)."""
     methods = sorted({m for ms in res.get("homography", {}).values() for m in ms} | set(res.get("pose", {})))
     out = {"ours": ours, "peers": list(peers), "pooled": {}, "comparison": {}}
     for m in methods:
@@ -226,7 +259,10 @@ def bar_summary(res: dict, ours: str = OURS, peers=BAR_PEERS, synthetic_pairs: i
     figures = len(H_THRESHOLDS) + len(AUC_DEG)
     complete = all(len(out["comparison"].get(p, {})) == figures for p in peers)
     out["met"] = all(ahead) if complete else None
-    out["exceptions"] = _exceptions(res, ours, peers)
+    jitter = jittered_pose(diag) if diag else None
+    if jitter:
+        out["jittered"] = {"jitter_px": diag.get("jitter_px"), "methods": jitter}
+    out["exceptions"] = _exceptions(res, ours, peers, jitter, diag.get("jitter_px") if diag else None)
     return out
 
 
@@ -273,9 +309,12 @@ def main(argv=None) -> None:
     p.add_argument("--ours", default=OURS, help="the method the bar is about")
     p.add_argument("--synthetic-pairs", type=int, metavar="N",
                    help="pairs of the synthetic set, for results written before eval recorded it")
+    p.add_argument("--diag", type=Path, help="a tools.train.pose_diag JSON: its jittered motorcycle figures")
     p.add_argument("--json", type=Path, help="write the summary here")
     args = p.parse_args(argv)
-    summary = bar_summary(json.loads(args.results.read_text()), args.ours, synthetic_pairs=args.synthetic_pairs)
+    diag = json.loads(args.diag.read_text()) if args.diag else None
+    summary = bar_summary(json.loads(args.results.read_text()), args.ours, synthetic_pairs=args.synthetic_pairs,
+                          diag=diag)
     print_bar(summary)
     if args.json:
         args.json.write_text(json.dumps(summary, indent=1))
