@@ -27,8 +27,8 @@
 //! | `postprocess` | calls into `liftfeat-core`: detection, sampling, quantization |
 //! | [`extract`], [`features`] | the pipeline and its output |
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |
-//! | [`geometry`] | robust homography, essential matrix + relative pose, fundamental matrix |
-//! | [`eval`] | benchmark layouts (HPatches, pose pairs, KITTI poses) and their metrics |
+//! | [`geometry`] | robust homography, essential matrix + relative pose, fundamental matrix; rigid transforms and trajectory alignment (ATE, RPE) |
+//! | `eval` (feature `eval`) | benchmark layouts (HPatches, pose pairs, KITTI poses) and their metrics |
 //! | [`vo`] | frame-to-frame visual odometry (essential matrix, chained poses) |
 //! | [`board`] | per-board runtime defaults (`boards/*.toml`): threads, core pinning, input size, top-k, tract settings |
 //!
@@ -59,13 +59,17 @@
 //! # Features
 //! - `embedded-model`: compiles the trained default model into the library
 //!   (`Model::embedded`, `EMBEDDED_MODEL`).
-//! - `cli` (default): the `liftfeat` command-line tool.
+//! - `eval`: the `eval` module, readers of the benchmark layouts (HPatches,
+//!   pose pairs, KITTI poses) and their metrics; off for library users who
+//!   only extract and match.
+//! - `cli` (default): the `liftfeat` command-line tool (enables `eval`).
 #![deny(missing_docs)]
 
 pub mod board;
 #[cfg(feature = "embedded-model")]
 mod embedded;
 pub mod error;
+#[cfg(feature = "eval")]
 pub mod eval;
 pub mod extract;
 pub mod features;

@@ -16,8 +16,7 @@
 //! previous frame in gray (8 bytes per pixel).
 //!
 //! ```no_run
-//! use liftfeat::eval::RigidTransform;
-//! use liftfeat::geometry::{Intrinsics, RobustConfig};
+//! use liftfeat::geometry::{Intrinsics, RigidTransform, RobustConfig};
 //! use liftfeat::vo::FrameToFrame;
 //! use liftfeat::{ExtractConfig, Extractor, Image, Matcher, MatchOptions, Model, ModelConfig};
 //! # fn main() -> liftfeat::Result<()> {
@@ -34,12 +33,11 @@
 use liftfeat_core::backend::Backend;
 
 use crate::error::{Error, Result};
-use crate::eval::RigidTransform;
 use crate::extract::Extractor;
 use crate::features::Features;
 use crate::geometry::align::Gray;
 use crate::geometry::align_matches::{align_gray, aligned_pairs};
-use crate::geometry::{self, AlignConfig, Intrinsics, RobustConfig};
+use crate::geometry::{self, AlignConfig, Intrinsics, RigidTransform, RobustConfig};
 use crate::image_view::ImageView;
 use crate::matcher::{Matcher, Matches};
 use crate::model::Model;

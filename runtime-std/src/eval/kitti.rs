@@ -4,9 +4,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::rigid::RigidTransform;
 use super::text::{data_error, numbers, read_text, strip_comment};
 use crate::error::Result;
+use crate::geometry::RigidTransform;
 
 /// Numbers per line.
 pub const KITTI_VALUES: usize = 12;

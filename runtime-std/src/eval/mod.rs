@@ -9,8 +9,10 @@
 //! | [`pairs`] | the 38-token relative-pose pairs file (MegaDepth-1500 / ScanNet-1500 style) |
 //! | [`pose_metrics`] | rotation / translation angle errors, pose AUC |
 //! | [`kitti`] | KITTI pose files |
-//! | [`trajectory`] | ATE (Umeyama alignment) and RPE |
-//! | [`rigid`] | [`RigidTransform`], the pose type of all of them |
+//!
+//! The pose type [`RigidTransform`] and the trajectory metrics (ATE with
+//! Umeyama alignment, RPE) are geometry ([`crate::geometry::rigid`],
+//! [`crate::geometry::trajectory`]), re-exported here.
 //!
 //! Failed estimates are scored as an infinite error (a miss at every threshold).
 
@@ -19,11 +21,12 @@ pub mod hpatches;
 pub mod kitti;
 pub mod pairs;
 pub mod pose_metrics;
-pub mod rigid;
 mod text;
-pub mod trajectory;
 
-pub use crate::geometry::{Mat3, Point2};
+pub use crate::geometry::{
+    absolute_trajectory_error, relative_pose_error, Alignment, Ate, Mat3, Point2, RigidTransform,
+    Rpe,
+};
 pub use homography_metrics::{corner_error, HomographyAccuracy, MHA_THRESHOLDS_PX};
 pub use hpatches::{read_hpatches, HomographyPair, Sequence, SequenceKind};
 pub use kitti::{read_kitti_poses, write_kitti_poses};
@@ -31,5 +34,3 @@ pub use pairs::{read_pairs, PosePair};
 pub use pose_metrics::{
     pose_auc, pose_error_deg, rotation_error_deg, translation_error_deg, AUC_THRESHOLDS_DEG,
 };
-pub use rigid::RigidTransform;
-pub use trajectory::{absolute_trajectory_error, relative_pose_error, Alignment, Ate, Rpe};

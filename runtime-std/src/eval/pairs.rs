@@ -9,10 +9,10 @@
 
 use std::path::{Path, PathBuf};
 
-use super::rigid::RigidTransform;
 use super::text::{data_error, numbers, read_text, strip_comment};
 use super::Mat3;
 use crate::error::Result;
+use crate::geometry::RigidTransform;
 
 /// Tokens of one line.
 pub const TOKENS_PER_PAIR: usize = 38;

@@ -1,8 +1,8 @@
 //! Relative-pose metrics (the LoFTR definitions): rotation and translation
 //! angle errors, the pose error and the AUC of its recall curve.
 
-use super::rigid::{mat_mul, norm, rotation_angle_deg, transpose, DEG_PER_RAD};
 use super::Mat3;
+use crate::geometry::rigid::{mat_mul, norm, rotation_angle_deg, transpose, DEG_PER_RAD};
 
 /// The thresholds of the paper's table, in degrees.
 pub const AUC_THRESHOLDS_DEG: [f64; 3] = [5.0, 10.0, 20.0];

@@ -342,6 +342,30 @@ mod tests {
         Matrix3::new(1.02, 0.03, 2.3, -0.02, 0.99, -1.6, 1e-4, -5e-5, 1.0)
     }
 
+    /// Mean distance between the image corners mapped by `a` and by `b`
+    /// (infinite where a corner cannot be mapped).
+    fn mean_corner_distance(a: &Mat3, b: &Mat3) -> f64 {
+        let map = |h: &Mat3, p: [f64; 2]| {
+            let v = h.map(|row| row[0] * p[0] + row[1] * p[1] + row[2]);
+            [v[0] / v[2], v[1] / v[2]]
+        };
+        let (w, h) = (W as f64, H as f64);
+        let corners = [[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]];
+        let sum: f64 = corners
+            .iter()
+            .map(|&c| {
+                let (p, q) = (map(a, c), map(b, c));
+                (p[0] - q[0]).hypot(p[1] - q[1])
+            })
+            .sum();
+        let mean = sum / corners.len() as f64;
+        if mean.is_finite() {
+            mean
+        } else {
+            f64::INFINITY
+        }
+    }
+
     fn to_mat3(m: &Matrix3<f64>) -> Mat3 {
         [0, 1, 2].map(|r| [0, 1, 2].map(|c| m[(r, c)]))
     }
@@ -399,8 +423,7 @@ mod tests {
         )
         .unwrap();
         assert_eq!(est.inliers.len(), p0.len());
-        let corner =
-            |h: &Mat3| crate::eval::corner_error(h, &to_mat3(&truth()), W as f64, H as f64);
+        let corner = |h: &Mat3| mean_corner_distance(h, &to_mat3(&truth()));
         let (before, after) = (corner(&first_estimate()), corner(&est.h));
         assert!(
             before > 1.0 && after < 0.3,

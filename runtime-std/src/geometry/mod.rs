@@ -5,7 +5,8 @@
 //!
 //! The public API uses plain arrays ([`Point2`], [`Mat3`]); no linear
 //! algebra types leak. The estimators are deterministic for a given
-//! [`RobustConfig::seed`]. See `GEOMETRY.md` beside this file for the crates
+//! [`RobustConfig::seed`]. Camera poses and trajectories are
+//! [`RigidTransform`]s; [`trajectory`] aligns and compares two of them. See `GEOMETRY.md` beside this file for the crates
 //! that were evaluated and why the estimators are written here.
 //!
 //! ```
@@ -35,6 +36,8 @@ mod points;
 mod pose;
 mod ransac;
 mod refine_homography;
+pub mod rigid;
+pub mod trajectory;
 
 pub use align::{align_points, refine_homography_by_alignment, AlignConfig, MAX_ALIGN_RADIUS};
 pub use align_matches::{align_matches, aligned_pairs};
@@ -44,6 +47,8 @@ pub use fundamental::{estimate_fundamental, FundamentalEstimate};
 pub use homography::{estimate_homography, HomographyEstimate};
 pub use intrinsics::Intrinsics;
 pub use matched::matched_points;
+pub use rigid::RigidTransform;
+pub use trajectory::{absolute_trajectory_error, relative_pose_error, Alignment, Ate, Rpe};
 
 /// A pixel position `[x, y]` (column, row).
 pub type Point2 = [f64; 2];

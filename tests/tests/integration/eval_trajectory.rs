@@ -6,11 +6,11 @@
 use std::path::PathBuf;
 
 use liftfeat::eval::kitti::{format_kitti_poses, parse_kitti_poses};
-use liftfeat::eval::trajectory::umeyama;
 use liftfeat::eval::{
     absolute_trajectory_error, read_kitti_poses, relative_pose_error, write_kitti_poses, Alignment,
     RigidTransform,
 };
+use liftfeat::geometry::trajectory::umeyama;
 
 /// Rotation by `deg` degrees about the y axis (a turn of a ground robot).
 fn rot_y(deg: f64) -> [[f64; 3]; 3] {
