@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from .estimators import homography_params
-from .homography import apply_h
+from tools.render.homography import apply_h
 
 #: Half side of the aligned patch (pixels): an 11 x 11 patch.
 RADIUS = 5

@@ -1,8 +1,8 @@
 """The bar of the training issue, read from one evaluation's results.
 
-    python -m tools.train.bar RESULTS.json [--diag POSE_DIAG.json] [--ours "ours (lifted R)"] [--json bar.json]
+    python -m tools.eval.bar RESULTS.json [--diag POSE_DIAG.json] [--ours "ours (lifted R)"] [--json bar.json]
 
-`tools.train.eval` writes the results (and calls `bar_summary` itself). The
+`tools.eval.evaluate` writes the results (and calls `bar_summary` itself). The
 bar is "better than ORB and SIFT on homography accuracy and on pose". This
 module pools every pair of a run, as HPatches' MHA pools its sequences and a
 pose AUC pools its pairs:
@@ -21,7 +21,7 @@ draws in which ours is ahead.
 
 A pooled figure says little about one pair, so the summary also lists every
 per-set figure where a peer is ahead of ours (`exceptions`): the verdict
-never hides them. Given a `tools.train.pose_diag` JSON (`--diag`), the
+never hides them. Given a `tools.eval.pose_diag` JSON (`--diag`), the
 motorcycle line also gives each method's error with its keypoints jittered
 (a diagnosis of the estimator on whole pixels; the verdict stays on the
 plain figures).
@@ -37,11 +37,11 @@ import numpy as np
 
 from .pose import AUC_DEG, auc, seeded_auc
 
-#: The method the bar is about, as `tools.train.eval` names it.
+#: The method the bar is about, as `tools.eval.evaluate` names it.
 OURS = "ours (lifted R)"
 #: The peers ours must beat (issue: "better than ORB and SIFT").
 BAR_PEERS = ("orb", "sift")
-#: Homography thresholds (pixels), as `tools.train.eval.THRESHOLDS`.
+#: Homography thresholds (pixels), as `tools.eval.evaluate.THRESHOLDS`.
 H_THRESHOLDS = (3, 5, 7)
 #: Prefix of the synthetic homography sets' names in the results.
 SYNTHETIC_PREFIX = "synthetic"
@@ -49,7 +49,7 @@ SYNTHETIC_PREFIX = "synthetic"
 MOTORCYCLE = "motorcycle"
 #: Bootstrap draws of the pairs, and their seed.
 RESAMPLES, RESAMPLE_SEED = 1000, 0
-#: `tools.train.pose_diag`'s method names, as `tools.train.eval` names them.
+#: `tools.eval.pose_diag`'s method names, as `tools.eval.evaluate` names them.
 DIAG_NAMES = {"ours": OURS, "raw": "ours (raw M)", "xfeat": "xfeat", "orb": "orb", "sift": "sift"}
 
 
@@ -305,11 +305,11 @@ def print_bar(summary: dict) -> None:
 def main(argv=None) -> None:
     """Entry point: the bar of a saved evaluation."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("results", type=Path, help="JSON written by tools.train.eval --json")
+    p.add_argument("results", type=Path, help="JSON written by tools.eval.evaluate --json")
     p.add_argument("--ours", default=OURS, help="the method the bar is about")
     p.add_argument("--synthetic-pairs", type=int, metavar="N",
                    help="pairs of the synthetic set, for results written before eval recorded it")
-    p.add_argument("--diag", type=Path, help="a tools.train.pose_diag JSON: its jittered motorcycle figures")
+    p.add_argument("--diag", type=Path, help="a tools.eval.pose_diag JSON: its jittered motorcycle figures")
     p.add_argument("--json", type=Path, help="write the summary here")
     args = p.parse_args(argv)
     diag = json.loads(args.diag.read_text()) if args.diag else None

@@ -1,6 +1,6 @@
 """Evaluate a checkpoint against XFeat, ORB and SIFT.
 
-    python -m tools.train.eval --checkpoint runtime-std/models/liftfeat.pth [--json out.json]
+    python -m tools.eval.evaluate --checkpoint runtime-std/models/liftfeat.pth [--json out.json]
 
 Reports (1) MNN accuracy of the dense 1/8 cells on the held-out synthetic
 pairs (photos never used for training crops), for our lifted and raw
@@ -17,8 +17,8 @@ of motorcycle's ground truth; pose on rectified pairs alone rewards any
 row-aligned matches); (4) the mean angle between our normal head and
 the finite-difference normals of motorcycle's ground-truth depth; (5)
 frame-to-frame VO on the rendered corridor of the Rust VO test
-(:mod:`tools.train.vo_eval`: rotation, translation and ATE errors); (6)
-the issue's bar, every pair pooled (:mod:`tools.train.bar`).
+(:mod:`tools.eval.vo`: rotation, translation and ATE errors); (6)
+the issue's bar, every pair pooled (:mod:`tools.eval.bar`).
 """
 
 from __future__ import annotations
@@ -31,27 +31,21 @@ import cv2
 import numpy as np
 import torch
 
+from tools.data.images import DEFAULT_IMAGE_DIR, load_photos
 from tools.liftfeat.model import load_checkpoint
+from tools.render.homography_pairs import HELDOUT_CROP, HELDOUT_PAIRS, heldout_pairs
+from tools.render.normals import normals_from_depth
 
-from .images import DEFAULT_IMAGE_DIR, load_photos
-from .normals import normals_from_depth
-from .pairs import heldout_pairs
 from .estimators import SEEDS, homography_params
-from .pose import (MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, match_precision, pose_errors, seeded_auc,
-                   stereo_pairs)
+from .pose import match_precision, pose_errors, seeded_auc, stereo_pairs
+from .real_sets import (EVAL_DIR, MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, OPENCV_DATA, SUZANNE_K, SUZANNE_R1,
+                        SUZANNE_R2, VISMATCH_CORNERS, VISMATCH_DATA)
 from .align import aligned_matches, guided_homography
 from .bar import bar_summary, print_bar
-from .peers import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
-from .teacher import XFeatTeacher
-from . import vo_eval
-from .train import HELDOUT_CROP, HELDOUT_PAIRS, heldout_accuracy, student_fn, teacher_fn
+from .extractors import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
+from .dense import XFeatDense, heldout_accuracy, student_fn, xfeat_fn
+from . import vo
 
-#: Folder of the evaluation files (tools/data/fetch --eval).
-EVAL_DIR = Path("data/eval")
-#: Folder of the opencv-doc sample data inside EVAL_DIR.
-OPENCV_DATA = "opencv-doc/usr/share/doc/opencv-doc/examples/data"
-#: Folder of the vismatch example pair inside EVAL_DIR.
-VISMATCH_DATA = "vismatch/vismatch/assets/example_test"
 #: Corner-error thresholds (pixels) of the homography accuracy.
 THRESHOLDS = (3, 5, 7)
 #: Reprojection threshold of the robust estimator (pixels).
@@ -60,14 +54,6 @@ RANSAC_PX = 3.0
 MATCH_PX = 3.0
 #: Minimum matches for a homography.
 MIN_MATCHES = 4
-#: Suzanne intrinsics and camera rotations (DATA.md).
-SUZANNE_K = np.array([[700.0, 0, 320], [0, 700, 240], [0, 0, 1]])
-SUZANNE_R1 = np.array([[0.96592587, 0.25881907, 0.0], [0.08852134, -0.33036613, -0.93969262],
-                       [-0.24321036, 0.90767342, -0.34202018]])
-SUZANNE_R2 = np.array([[0.96592587, -0.25881907, 0.0], [-0.08852134, -0.33036613, -0.93969262],
-                       [0.24321036, 0.90767342, -0.34202018]])
-#: Where the corners of vismatch's warped.jpg lie in original.jpg (fractions of W, H).
-VISMATCH_CORNERS = np.array([[0.15, 0.35], [0.95, 0.15], [0.90, 0.70], [0.25, 0.70]])
 
 #: The parts of one evaluation (--parts).
 PARTS = ("homography", "pose", "vo", "normal")
@@ -110,7 +96,7 @@ def estimate(extractor, img1, img2, h_gt=None, seeds: int = 1, align: bool = Fal
     """Robust homographies img1 -> img2 under estimator seeds 0..seeds-1 (None
     where it fails), the match count and, given the true `h_gt`, the match
     precision (else NaN). With `align` each homography is refined by guided
-    patch alignment (`tools.train.align.guided_homography`, the Rust
+    patch alignment (`tools.eval.align.guided_homography`, the Rust
     `refine_homography_by_alignment`)."""
     k1, d1 = extractor(img1)
     k2, d2 = extractor(img2)
@@ -167,7 +153,7 @@ def accuracy(errors: list[list[float]]) -> dict:
 
     `errors` holds each pair's errors under seeds 0..S-1: the fraction is
     taken per seed, then its mean, min and max over the seeds; the per-seed
-    and per-pair lists are what `tools.train.bar` pools and resamples.
+    and per-pair lists are what `tools.eval.bar` pools and resamples.
     """
     e = np.array(errors, np.float64).reshape(len(errors), -1) if errors else np.zeros((0, 1))
     out = {}
@@ -199,9 +185,9 @@ def main(argv=None) -> None:
                    help="estimator seeds of each homography and pose (1 = the plain cv2.USAC_MAGSAC of earlier runs)")
     p.add_argument("--parts", type=parse_parts, default=PARTS,
                    help=f"comma-separated parts to run, of {','.join(PARTS)} (default: all)")
-    p.add_argument("--vo-dir", type=Path, default=vo_eval.VO_DIR, help="rendered VO sequence")
+    p.add_argument("--vo-dir", type=Path, default=vo.VO_DIR, help="rendered VO sequence")
     p.add_argument("--vo-seeds", type=int, default=0,
-                   help="also run the VO with estimator seeds 0..N-1 (vo_eval.evaluate_seeds; "
+                   help="also run the VO with estimator seeds 0..N-1 (vo.evaluate_seeds; "
                         "the plain VO rows use one unseeded run)")
     p.add_argument("--align", action="store_true",
                    help="refine every method's homographies by guided patch alignment "
@@ -227,7 +213,7 @@ def main(argv=None) -> None:
     res = {"checkpoint": str(args.checkpoint), "align": args.align, "heldout_mnn_cell_accuracy": {}}
     acc = heldout_accuracy(student_fn(model), held)
     res["heldout_mnn_cell_accuracy"] = {"ours_lifted": acc["lifted"], "ours_raw": acc["raw"],
-                                        "xfeat_dense": heldout_accuracy(teacher_fn(XFeatTeacher()), held)["raw"]}
+                                        "xfeat_dense": heldout_accuracy(xfeat_fn(XFeatDense()), held)["raw"]}
     thr = {} if args.threshold is None else {"threshold": args.threshold}
     res["ours_threshold"] = args.threshold if args.threshold is not None else 0.1
     fwd = ForwardCache(model)
@@ -267,11 +253,11 @@ def main(argv=None) -> None:
               if "pose" in args.parts else [])
     if stereo:
         res["pose"] = {m_name: pose_results(ext, stereo, args.seeds, args.align) for m_name, ext in methods.items()}
-    sequence = vo_eval.load_sequence(args.vo_dir) if "vo" in args.parts else None
+    sequence = vo.load_sequence(args.vo_dir) if "vo" in args.parts else None
     if sequence is not None:
-        res["vo"] = {m_name: vo_eval.evaluate(ext, sequence, args.align) for m_name, ext in methods.items()}
+        res["vo"] = {m_name: vo.evaluate(ext, sequence, args.align) for m_name, ext in methods.items()}
         if args.vo_seeds > 0:
-            res["vo_seeded"] = {m_name: vo_eval.evaluate_seeds(ext, sequence, args.vo_seeds, args.align)
+            res["vo_seeded"] = {m_name: vo.evaluate_seeds(ext, sequence, args.vo_seeds, args.align)
                                 for m_name, ext in methods.items()}
     normal = motorcycle_normal_error(model, args.eval_dir) if "normal" in args.parts else None
     if normal is not None:
@@ -287,7 +273,7 @@ def main(argv=None) -> None:
 def pose_results(ext, stereo: list[tuple], seeds: int, align: bool = False) -> dict:
     """Pose errors and match precision of one method on the stereo pairs;
     with `align` the poses use the matches that align to sub-pixel
-    (`tools.train.align.aligned_matches`, the Rust `eval pairs --align`)."""
+    (`tools.eval.align.aligned_matches`, the Rust `eval pairs --align`)."""
     errs, prec = {}, {}
     for name, a, b, k1, k2, truth in stereo:
         ka, da = ext(a)

@@ -2,10 +2,16 @@
 
 Each extractor maps an 8-bit image (H x W x 3 or H x W) to keypoints (N x 2,
 float x, y) and descriptors; each matcher returns index pairs (M x 2) of
-mutual nearest neighbours.
+mutual nearest neighbours. Every method keeps at most `TOP_K` features. Our
+model runs the reference pipeline of tools/liftfeat/reference.py (threshold
+0.1, 5x5 NMS, top-4096, bicubic lifted descriptors), which the Rust runtime
+reproduces by parity. `make_extractors` builds them by method name for
+`tools.eval.peers`.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -13,9 +19,18 @@ import torch
 import torch.nn.functional as F
 
 from tools.liftfeat import reference
+from tools.liftfeat.model import load_checkpoint
 
 #: Features per image for every method (the paper's top-k).
 TOP_K = 4096
+#: Method names in table order.
+METHODS = ("orb", "sift", "xfeat", "liftfeat")
+#: Separator of a LiftFeat variant's detection threshold (``liftfeat@0.02``).
+THRESHOLD_SEP = "@"
+#: Network outputs kept for the LiftFeat variants (images in flight at once).
+FORWARD_CACHE = 4
+#: Default LiftFeat weights (shipped with the runtime).
+DEFAULT_CHECKPOINT = Path("runtime-std/models/liftfeat.pth")
 
 
 def _gray(img: np.ndarray) -> np.ndarray:
@@ -149,3 +164,44 @@ def match(desc1, desc2) -> np.ndarray:
     norm = cv2.NORM_HAMMING if desc1.dtype == np.uint8 else cv2.NORM_L2
     ms = cv2.BFMatcher(norm, crossCheck=True).match(desc1, desc2)
     return np.array([[m.queryIdx, m.trainIdx] for m in ms], np.int64).reshape(-1, 2)
+
+
+def _split(name: str) -> tuple[str, float | None]:
+    base, sep, thr = name.partition(THRESHOLD_SEP)
+    if not sep:
+        return base, None
+    try:
+        value = float(thr)
+    except ValueError as err:
+        raise ValueError(f"bad threshold in method {name!r}") from err
+    if base != "liftfeat" or not 0.0 <= value < 1.0:
+        raise ValueError(f"{name!r}: only liftfeat@T with 0 <= T < 1 takes a threshold")
+    return base, value
+
+
+def make_extractors(names, checkpoint: Path = DEFAULT_CHECKPOINT, threshold: float | None = None) -> dict:
+    """{name: image -> (keypoints, descriptors)} for the requested method names."""
+    parsed = {n: _split(n) for n in names}
+    unknown = [n for n, (base, _) in parsed.items() if base not in METHODS]
+    if unknown:
+        raise ValueError(f"unknown methods {unknown}; choose from {list(METHODS)} (or liftfeat@T)")
+    out, forward = {}, None
+    for name, (base, thr) in parsed.items():
+        if base in ("orb", "sift"):
+            out[name] = CvExtractor(base)
+        elif base == "xfeat":
+            out[name] = XFeatExtractor()
+        else:
+            forward = forward or _forward(checkpoint)
+            out[name] = _liftfeat(forward, thr if thr is not None else threshold)
+    return out
+
+
+def _forward(checkpoint: Path):
+    if not Path(checkpoint).is_file():
+        raise FileNotFoundError(f"LiftFeat weights {checkpoint} not found")
+    return ForwardCache(load_checkpoint(checkpoint), size=FORWARD_CACHE)
+
+
+def _liftfeat(forward, threshold: float | None):
+    return OursExtractor(forward, threshold=reference.DETECTION_THRESHOLD if threshold is None else threshold)

@@ -5,7 +5,7 @@
 
 A study for the Rust estimator (`runtime-std/src/geometry/`), in numpy so
 that a scoring can be tried before it is ported. It matches the real
-homography pairs of tools/train/eval.py (graf, Suzanne, vismatch) with the
+homography pairs of tools/eval/evaluate.py (graf, Suzanne, vismatch) with the
 release CLI (`liftfeat match --json`: the shipped model, MNN), then runs one
 consensus loop (uniform 4-point samples, normalised DLT, adaptive iteration
 count at confidence 0.999) with different scores and local optimisations:
@@ -32,7 +32,8 @@ import tempfile
 import cv2
 import numpy as np
 
-from tools.train.eval import EVAL_DIR, corner_error, real_pairs
+from .evaluate import corner_error, real_pairs
+from .real_sets import EVAL_DIR
 
 #: The release binary.
 BINARY = pathlib.Path(__file__).resolve().parents[2] / "target" / "release" / "liftfeat"

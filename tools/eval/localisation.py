@@ -1,8 +1,8 @@
 """Where the homography accuracy is lost: how close matched keypoints land.
 
-    python -m tools.train.localisation --checkpoint runtime-std/models/liftfeat.pth [--pairs 32]
+    python -m tools.eval.localisation --checkpoint runtime-std/models/liftfeat.pth [--pairs 32]
 
-On the held-out synthetic pairs of `tools.train.eval`, for our reference
+On the held-out synthetic pairs of `tools.eval.evaluate`, for our reference
 pipeline, XFeat, ALIKED and SIFT: the detector's repeatability (share of view-1
 keypoints, inside view 2 once mapped, with a view-2 keypoint within
 1 / 2 / 3 px), the share of MNN matches whose keypoint in view 2
@@ -23,12 +23,11 @@ import torch
 
 from tools.liftfeat.model import load_checkpoint
 
-from .eval import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error, synthetic_pairs
-from .homography import apply_h
-from .images import DEFAULT_IMAGE_DIR
+from .evaluate import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error, synthetic_pairs
+from tools.render.homography import apply_h
+from tools.data.images import DEFAULT_IMAGE_DIR
 from .aliked import DEFAULT_MODEL, AlikedExtractor
-from .peers import TOP_K, CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
-from .train import HELDOUT_CROP
+from .extractors import TOP_K, CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 
 #: Methods measured, in print order.
 METHODS = ("ours", "xfeat", "aliked", "sift")

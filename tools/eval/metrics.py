@@ -8,7 +8,7 @@ of pairs with error <= t. Pose: cv2.findEssentialMat on normalised points,
 cv2.RANSAC, threshold 1.0 px / mean focal, prob 0.99999, 10,000 iterations,
 then cv2.recoverPose (best of the returned solutions by inliers); error =
 max(rotation angle, translation angle minimised over the sign), AUC@5/10/20
-as in SuperGlue / LoFTR (tools/train/pose.auc). A failed estimate has error
+as in SuperGlue / LoFTR (tools/eval/pose.auc). A failed estimate has error
 infinity (LoFTR's code uses 90 degrees; counted as a failure either way).
 
 Seeds: one estimate is one draw of the sampler. `seed` picks the homography's
@@ -24,8 +24,8 @@ import math
 import cv2
 import numpy as np
 
-from tools.train.estimators import homography_params
-from tools.train.pose import auc as pose_auc
+from tools.eval.estimators import homography_params
+from tools.eval.pose import auc as pose_auc
 
 #: Homography estimator settings.
 H_THRESHOLD_PX, H_CONFIDENCE, MAX_ITERATIONS = 3.0, 0.999, 10_000

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import cv2
 
-from tools.train.peers import TOP_K
+from tools.eval.extractors import TOP_K
 
 from . import layouts, metrics, plot, report, runner, rust_cli
 from .extractors import DEFAULT_CHECKPOINT, METHODS, make_extractors
@@ -100,7 +100,7 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=1, help="torch / OpenCV threads")
     p.add_argument("--align", action="store_true",
                    help="refine every method's homographies by guided patch alignment "
-                        "(tools.train.align; the Rust CLI's `eval hpatches --align`)")
+                        "(tools.eval.align; the Rust CLI's `eval hpatches --align`)")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
                    help="estimate each H / pose with sampler seeds 0..N-1 and report the mean and range")
     p.add_argument("--liftfeat-bin", type=Path, help="also run this liftfeat binary's `eval` commands")

@@ -18,16 +18,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from tools.eval.stereo_rows import OAKD_ROW_OFFSET_PX, OAKD_ROW_SCALE, corrected_right_k
-
 from .estimators import SEEDS, essential_params
+from .real_sets import (MOTO_BASELINE, MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, OAKD_DATA,
+                        OAKD_ROW_OFFSET_PX, OAKD_ROW_SCALE, corrected_right_k)
 
-#: Folder of the OAK-D pairs inside the evaluation directory.
-OAKD_DATA = "stereodemo/stereodemo/datasets/oak-d"
-#: Folder of the motorcycle pair inside the evaluation directory.
-MOTORCYCLE_DATA = "scikit-image/skimage/data"
-#: Middlebury calibration of motorcycle at 1/4 (DATA.md).
-MOTO_F, MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_BASELINE = 994.978, 311.193, 254.877, 31.086, 193.001
 #: Essential-matrix inlier threshold (pixels) and confidence.
 ESSENTIAL_PX = 1.0
 ESSENTIAL_CONF = 0.99999

@@ -1,10 +1,10 @@
 """Why a method's pose on the rectified stereo pairs is what it is.
 
-    python -m tools.train.pose_diag --checkpoint runtime-std/models/liftfeat.pth \\
+    python -m tools.eval.pose_diag --checkpoint runtime-std/models/liftfeat.pth \\
         [--seeds 40] [--jitter 0.05] [--draws 3] [--methods ours,raw,xfeat,orb,sift] \\
         [--renders 48] [--render-size 320x240] [--json F]
 
-The evaluation's pose figures (`tools.train.eval`, OAK-D and motorcycle)
+The evaluation's pose figures (`tools.eval.evaluate`, OAK-D and motorcycle)
 come from rectified pairs, where the truth is R = I and t along x. For each
 method this prints, with the evaluation's matcher and estimator:
 
@@ -21,7 +21,7 @@ method this prints, with the evaluation's matcher and estimator:
 - on motorcycle, how many matches the true model supports within the
   estimator's threshold against how many inliers the estimate kept.
 
-With `--renders N` (validation textures, `tools.train.validate`; general
+With `--renders N` (validation textures, `tools.eval.validate`; general
 motion, no rectification) it also prints how far the matches lie from the
 true epipolar lines (share within 0.5 / 1 / 2 px, median of those within
 1 px) and the pose AUC@5 from all matches and from only those within 1 px
@@ -41,8 +41,8 @@ import torch
 from tools.liftfeat.model import load_checkpoint
 
 from .estimators import SEEDS
-from .eval import EVAL_DIR
-from .peers import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
+from .real_sets import EVAL_DIR
+from .extractors import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 from .pose import ESSENTIAL_PX, ROW_TOL_PX, T_GT, estimate_essential, pose_errors, seeded_auc, stereo_pairs
 from .validate import RENDER_SIZE, RENDERED_PAIRS, VAL_DIR, load_validation, parse_size, rendered_pairs
 

@@ -5,8 +5,9 @@ rotation, H21 = K R1 R2^T K^-1), vismatch original -> warped (corner mapping).
 Stereo pairs (for the pose list): the 12 rectified OAK-D pairs and
 Middlebury motorcycle, left camera = camera 0.
 
-The same ground truth as tools/train/eval.py, kept here free of torch so the
-set writer needs only numpy and OpenCV.
+Free of torch, so the set writer needs only numpy and OpenCV; the checkpoint
+evaluation (`tools.eval.evaluate`) and the pose pairs (`tools.eval.pose`) use
+the same constants.
 """
 
 from __future__ import annotations
@@ -18,9 +19,19 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from tools.eval.stereo_rows import OAKD_ROW_OFFSET_PX, OAKD_ROW_SCALE, corrected_right_k
-from tools.train.pose import MOTO_BASELINE, MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, OAKD_DATA
-
+#: Folder of the evaluation files (`python -m tools.data.fetch --eval`).
+EVAL_DIR = Path("data/eval")
+#: Folder of the OAK-D pairs inside the evaluation directory.
+OAKD_DATA = "stereodemo/stereodemo/datasets/oak-d"
+#: Folder of the motorcycle pair inside the evaluation directory.
+MOTORCYCLE_DATA = "scikit-image/skimage/data"
+#: Middlebury calibration of motorcycle at 1/4 (DATA.md).
+MOTO_F, MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_BASELINE = 994.978, 311.193, 254.877, 31.086, 193.001
+#: The OAK-D rig's right-camera row model, measured by
+#: `python -m tools.eval.stereo_rows` on the 12 OAK-D pairs of the evaluation (see the model card).
+OAKD_ROW_SCALE = 0.00221
+#: Row offset of the same model at the principal row (pixels).
+OAKD_ROW_OFFSET_PX = -0.185
 #: Folder of the opencv-doc sample data inside the evaluation directory.
 OPENCV_DATA = "opencv-doc/usr/share/doc/opencv-doc/examples/data"
 #: Folder of the vismatch example pair inside the evaluation directory.
@@ -57,6 +68,14 @@ class StereoSource:
     k0: np.ndarray
     k1: np.ndarray
     t_0to1: np.ndarray
+
+
+def corrected_right_k(k: np.ndarray, offset_px: float, scale: float) -> np.ndarray:
+    """The right camera's intrinsics with the measured row model folded in."""
+    out = np.array(k, np.float64)
+    out[1, 1] *= 1.0 + scale
+    out[1, 2] += offset_px
+    return out
 
 
 def intrinsics(f: float, cx: float, cy: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Run feature methods over the HPatches layout and a pose-pairs file.
 
 Every method maps an 8-bit BGR image to (keypoints N x 2, descriptors) and is
-matched with mutual nearest neighbours (tools/train/peers.match); each image
+matched with mutual nearest neighbours (tools/eval/extractors.match); each image
 is extracted once per method (features cached by path).
 """
 
@@ -15,8 +15,8 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from tools.train import align as guided
-from tools.train.peers import match
+from tools.eval import align as guided
+from tools.eval.extractors import match
 
 from . import metrics
 from .layouts import HPair, PosePair
@@ -80,7 +80,7 @@ class FeatureStore:
 
 def aligned_homography(store: FeatureStore, pair: HPair, p0: np.ndarray, p1: np.ndarray,
                        h: np.ndarray | None, seed: int) -> np.ndarray | None:
-    """`h` refined by guided patch alignment (tools.train.align, as the Rust
+    """`h` refined by guided patch alignment (tools.eval.align, as the Rust
     `eval hpatches --align`), re-estimated with the same estimator; `h` where
     too few points align."""
     if h is None:

@@ -14,11 +14,11 @@ the left row gives the right camera's vertical scale and offset:
 
 which is the same as the right camera having fy' = fy * (1 + scale) and
 cy' = cy + offset. The OAK-D rig of the pose evaluation measures a scale
-of 0.22 % (see `OAKD_ROW_SCALE`), the same at every depth: with perfect
+of 0.22 % (`tools.eval.real_sets.OAKD_ROW_SCALE`), the same at every depth: with perfect
 matches that alone puts the nominal-calibration pose about 3 degrees off
 (the essential matrix explains it by a forward translation), so the pose
 evaluation uses the corrected right camera by default
-(`tools.train.pose.stereo_pairs`, `tools.eval.real_sets.stereo_sources`).
+(`tools.eval.pose.stereo_pairs`, `tools.eval.real_sets.stereo_sources`).
 """
 
 from __future__ import annotations
@@ -31,7 +31,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from tools.train.align import parabola_vertex
+from .align import parabola_vertex
+from .pose import stereo_pairs
+from .real_sets import EVAL_DIR
 
 #: Half side of the correlated patch (pixels).
 PATCH_RADIUS = 5
@@ -53,13 +55,6 @@ CORNER_QUANTILE = 0.5
 TRIM_MADS = 3.0
 #: Rounds of the trimmed fit.
 TRIM_ROUNDS = 5
-
-#: The OAK-D rig's right-camera row model, measured by this module's
-#: command on the 12 OAK-D pairs of the evaluation (see the model card).
-OAKD_ROW_SCALE = 0.00221
-#: Row offset of the same model at the principal row (pixels).
-OAKD_ROW_OFFSET_PX = -0.185
-
 
 @dataclass
 class RowFit:
@@ -131,19 +126,8 @@ def fit_rows(samples: np.ndarray, cy: float) -> RowFit:
     return RowFit(float(coef[0]), float(coef[1]), mad, int(keep.sum()))
 
 
-def corrected_right_k(k: np.ndarray, offset_px: float, scale: float) -> np.ndarray:
-    """The right camera's intrinsics with the measured row model folded in."""
-    out = np.array(k, np.float64)
-    out[1, 1] *= 1.0 + scale
-    out[1, 2] += offset_px
-    return out
-
-
 def main(argv=None) -> None:
     """Measure the row model of the OAK-D rig (all pairs together) and of motorcycle."""
-    from tools.train.eval import EVAL_DIR
-    from tools.train.pose import stereo_pairs
-
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--eval-dir", type=Path, default=EVAL_DIR)
     p.add_argument("--json", type=Path, help="write the fits here")

@@ -1,11 +1,11 @@
 """Write the evaluation's held-out synthetic pairs in the HPatches layout,
-so the Rust CLI can be run on the same pairs as `tools.train.eval`.
+so the Rust CLI can be run on the same pairs as `tools.eval.evaluate`.
 
-    python -m tools.train.synthetic_layout --out data/synthetic_hpatches [--pairs 256]
+    python -m tools.eval.synthetic_layout --out data/synthetic_hpatches [--pairs 256]
     liftfeat eval hpatches data/synthetic_hpatches --seeds 10 [--min-side 512]
 
 Each pair becomes a sequence `v_synth_NNN` with 1.ppm, 2.ppm and H_1_2.
-The photos are the held-out ones of `tools.train.images` (never cropped for
+The photos are the held-out ones of `tools.data.images` (never cropped for
 training); the folder is generated, never committed.
 """
 
@@ -18,9 +18,8 @@ import cv2
 
 from tools.eval.layouts import write_sequence
 
-from .eval import HELDOUT_CROP, synthetic_pairs
-from .images import DEFAULT_IMAGE_DIR
-from .train import HELDOUT_PAIRS
+from .evaluate import HELDOUT_CROP, synthetic_pairs
+from tools.data.images import DEFAULT_IMAGE_DIR
 
 
 def _bgr(img):

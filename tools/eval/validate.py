@@ -1,12 +1,12 @@
 """Score checkpoints on the validation textures, for choosing between them.
 
-    python -m tools.train.validate --checkpoint runs/k20/snap_100.pth runs/k20/snap_200.pth \
+    python -m tools.eval.validate --checkpoint runs/k20/snap_100.pth runs/k20/snap_200.pth \
         --fold 6,-2 [--peers] [--json out.json]
 
 The validation textures (`python -m tools.data.fetch --val`, data/val_images/:
 32 ufoai-textures photographs) are never used for training, and none of them
 is an evaluation file, so choosing a snapshot here leaves the evaluation of
-`tools.train.eval` untouched. Two kinds of pairs, fixed by their seeds:
+`tools.eval.evaluate` untouched. Two kinds of pairs, fixed by their seeds:
 
 - seeded synthetic homography pairs (the training generator, 256 px crops):
   homography accuracy at 3/5/7 px over estimator seeds, the median corner
@@ -14,10 +14,10 @@ is an evaluation file, so choosing a snapshot here leaves the evaluation of
 - rendered 3D scenes of the textures (`tools.render`) seen from two poses:
   relative pose AUC at 5/10/20 degrees (essential matrix, USAC_MAGSAC).
 
-Every method uses the same matcher and estimators as `tools.train.eval`.
+Every method uses the same matcher and estimators as `tools.eval.evaluate`.
 With `--align` every method's matches are refined by patch alignment, as
-`tools.train.eval --align`: guided alignment for the homographies,
-translation-only alignment for the poses (`tools.train.align`).
+`tools.eval.evaluate --align`: guided alignment for the homographies,
+translation-only alignment for the poses (`tools.eval.align`).
 `--fold` applies a calibration (`tools.train.calibrate`) in memory to raw
 snapshots; the shipped file is already folded.
 """
@@ -32,20 +32,20 @@ import cv2
 import numpy as np
 import torch
 
+from tools.liftfeat.calibration import fold
 from tools.liftfeat.model import load_checkpoint
 from tools.render.camera import relative_pose
 from tools.render.pair import random_pair
 from tools.render.textures import make_texture
 
 from .align import aligned_matches
-from .calibrate import fold
 from .estimators import SEEDS
-from .eval import THRESHOLDS, accuracy, corner_error, estimate
-from .images import find_images, load_gray
-from .pairs import heldout_pairs
-from .peers import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
+from .evaluate import THRESHOLDS, accuracy, corner_error, estimate
+from tools.data.images import find_images, load_gray
+from tools.render.homography_pairs import heldout_pairs
+from .extractors import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
 from .pose import AUC_DEG, pose_errors, seeded_auc
-from .train import HELDOUT_CROP, heldout_accuracy, student_fn
+from .dense import heldout_accuracy, student_fn
 
 #: Folder of the validation textures (tools/data/fetch --val).
 VAL_DIR = Path("data/val_images")
@@ -169,7 +169,7 @@ def main(argv=None) -> int:
                    help="run every method on images scaled up so their longest side is at least N px "
                         "(ours in float as the CLI's --min-side, the peers on 8 bits: peers.MinSide)")
     p.add_argument("--align", action="store_true",
-                   help="refine every method's matches by patch alignment (as tools.train.eval --align)")
+                   help="refine every method's matches by patch alignment (as tools.eval.evaluate --align)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)

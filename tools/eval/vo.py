@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from .align import aligned_matches
-from .peers import match
+from .extractors import match
 from .estimators import essential_params
 from .pose import ESSENTIAL_CONF, ESSENTIAL_PX, MIN_MATCHES
 
@@ -50,7 +50,7 @@ def load_sequence(root: Path = VO_DIR):
 def step_pose(p1: np.ndarray, p2: np.ndarray, k: np.ndarray, length: float, seed: int | None = None):
     """Pose of camera 2 in camera 1 (4x4) from matched pixels, with the given
     length; None on failure. `seed` None: plain cv2.USAC_MAGSAC (the figures
-    of earlier runs); else the seeded estimator of `tools.train.estimators`."""
+    of earlier runs); else the seeded estimator of `tools.eval.estimators`."""
     if len(p1) < MIN_MATCHES:
         return None
     n1 = cv2.undistortPoints(p1.reshape(-1, 1, 2).astype(np.float64), k, None)
@@ -79,7 +79,7 @@ def rotation_deg(m: np.ndarray) -> float:
 def evaluate(extractor, sequence, align: bool = False, seed: int | None = None, features=None) -> dict:
     """VO metrics of `extractor` (img -> keypoints, descriptors) on a loaded
     sequence; with `align` each step uses the matches that align to
-    sub-pixel (`tools.train.align.aligned_matches`, the Rust `vo --align`).
+    sub-pixel (`tools.eval.align.aligned_matches`, the Rust `vo --align`).
     `seed` as `step_pose`; `features` reuses the frames' features."""
     frames, k, gt = sequence
     features = [extractor(f) for f in frames] if features is None else features

@@ -14,6 +14,10 @@ import torch
 from .homography import WarpConfig, cell_correspondence, sample_crop, sample_relative, warp
 from .photometric import PhotoConfig, augment
 
+#: Number of fixed held-out pairs.
+HELDOUT_PAIRS = 16
+#: Crop side of the held-out pairs (fixed, independent of --crop).
+HELDOUT_CROP = 256
 #: Pixel value scale of the 8-bit photos.
 PIXEL_MAX = 255.0
 #: A pair needs at least this many corresponding cells (else it is redrawn).

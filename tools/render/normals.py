@@ -12,7 +12,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 
 #: Suffix of depth maps in a depth directory (float32 H x W, <= 0 or NaN = unknown).
 DEPTH_SUFFIX = ".npy"
@@ -44,18 +43,6 @@ def normals_from_depth(depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n[:, 1:-1, 1:-1] = unit.astype(np.float32)
     valid[1:-1, 1:-1] = ok
     return n, valid
-
-
-def normal_angular_loss(pred: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    """Mean angle (radians) between predicted and target normals over valid pixels.
-
-    pred, target: B x 3 x H x W; valid: B x H x W bool.
-    """
-    cos = torch.nn.functional.cosine_similarity(pred, target, dim=1)
-    cos = cos.clamp(-1.0 + 1e-6, 1.0 - 1e-6)
-    if not bool(valid.any()):
-        return pred.sum() * 0.0
-    return torch.acos(cos[valid]).mean()
 
 
 def load_depth(depth_dir: Path, image_path: Path) -> np.ndarray | None:

@@ -1,7 +1,7 @@
 """One-call rendered training pairs: images, depth, correspondences, normal labels, cell matches.
 
 Normal labels come from the rendered depth through
-`tools.train.normals.normals_from_depth` (MODEL.md section 6), the same
+`tools.render.normals.normals_from_depth` (MODEL.md section 6), the same
 function a user applies to their own depth maps. This formula mixes depth
 units and pixels, so its normals depend on the scale of the depth: on metric
 depth it makes most surfaces look fronto-parallel. `label_input="log"` feeds
@@ -71,7 +71,7 @@ LABEL_INPUTS = ("depth", "log")
 
 def normal_labels(depth: np.ndarray, depth_scale: float = 1.0, label_input: str = "depth",
                   focal: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Unit normals 3 x H x W and mask from `tools.train.normals.normals_from_depth`.
+    """Unit normals 3 x H x W and mask from `tools.render.normals.normals_from_depth`.
 
     label_input "depth": of `depth * depth_scale`; "log": of
     `(focal / 2) * log(depth)` (non-positive / non-finite depth stays invalid).
@@ -79,7 +79,7 @@ def normal_labels(depth: np.ndarray, depth_scale: float = 1.0, label_input: str 
     Raises:
         ValueError: unknown `label_input`.
     """
-    from tools.train.normals import normals_from_depth
+    from tools.render.normals import normals_from_depth
 
     if label_input not in LABEL_INPUTS:
         raise ValueError(f"label_input must be one of {LABEL_INPUTS}, got {label_input!r}")

@@ -133,12 +133,12 @@ def load_textures(paths: list[Path]) -> list[Texture]:
 
 
 def training_textures(root: Path | None = None) -> list[Texture]:
-    """Textures of the training photos (tools/train/images; held-out photos excluded).
+    """Textures of the training photos (tools/data/images; held-out photos excluded).
 
     Raises:
         FileNotFoundError: no training photos under `root` (run tools/data/fetch).
     """
-    from tools.train.images import DEFAULT_IMAGE_DIR, load_photos
+    from tools.data.images import DEFAULT_IMAGE_DIR, load_photos
 
     photos = load_photos(DEFAULT_IMAGE_DIR if root is None else Path(root))
     return [make_texture(img, name) for img, name in zip(photos.train, photos.train_names)]

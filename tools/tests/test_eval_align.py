@@ -1,4 +1,4 @@
-"""Tests of the guided patch alignment (tools.train.align)."""
+"""Tests of the guided patch alignment (tools.eval.align)."""
 
 import pytest
 
@@ -6,7 +6,7 @@ pytest.importorskip("torch")
 cv2 = pytest.importorskip("cv2")
 np = pytest.importorskip("numpy")
 
-from tools.train import align  # noqa: E402
+from tools.eval import align  # noqa: E402
 
 #: Side of the test images.
 SIDE = 96

@@ -1,4 +1,4 @@
-"""The issue's bar, pooled over pairs (tools/train/bar.py), on hand-made results."""
+"""The issue's bar, pooled over pairs (tools/eval/bar.py), on hand-made results."""
 
 import json
 
@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("cv2")
 
-from tools.train import bar  # noqa: E402
+from tools.eval import bar  # noqa: E402
 
 #: Estimator seeds of the hand-made results.
 SEEDS = 4
@@ -16,7 +16,7 @@ SYNTHETIC = 10
 
 
 def h_result(per_seed: dict, pairs: int) -> dict:
-    """One set's result for one method, as tools.train.eval writes it."""
+    """One set's result for one method, as tools.eval.evaluate writes it."""
     out = {"pairs": pairs, "seeds": SEEDS}
     for t in bar.H_THRESHOLDS:
         s = per_seed[t]
@@ -156,7 +156,7 @@ def test_bootstrap_needs_per_pair_lists():
 
 
 def test_thresholds_match_the_evaluation():
-    from tools.train import eval as evaluation
+    from tools.eval import evaluate as evaluation
     assert bar.H_THRESHOLDS == evaluation.THRESHOLDS
 
 

@@ -8,7 +8,6 @@ import pytest
 
 from tools.data import fetch
 from tools.eval import layouts, make_local_sets, real_sets
-from tools.train import pose
 
 
 def _tex(seed, h, w):
@@ -32,7 +31,7 @@ def fake_eval(tmp_path):
     vm.mkdir(parents=True)
     cv2.imwrite(str(vm / "original.jpg"), _tex(1, 50, 100))
     cv2.imwrite(str(vm / "warped.jpg"), _tex(2, 40, 80))
-    oak = root / pose.OAKD_DATA
+    oak = root / real_sets.OAKD_DATA
     oak.mkdir(parents=True)
     calib = {"fx": 450.0, "fy": 450.0, "cx0": 300.0, "cx1": 301.0, "cy": 250.0, "baseline_meters": 0.075,
              "depth_range": [1.0, 5.0]}
@@ -40,7 +39,7 @@ def fake_eval(tmp_path):
     for n, scene in enumerate(("desk", "toy")):
         for m, side in enumerate(("left", "right")):
             cv2.imwrite(str(oak / f"{scene}_{side}.png"), _tex(10 + 2 * n + m, 48, 64)[:, :, 0])
-    moto = root / pose.MOTORCYCLE_DATA
+    moto = root / real_sets.MOTORCYCLE_DATA
     moto.mkdir(parents=True)
     for side in ("left", "right"):
         cv2.imwrite(str(moto / f"motorcycle_{side}.png"), _tex(7, 50, 74))
@@ -84,8 +83,8 @@ def test_writes_both_layouts(tmp_path, fake_eval):
     np.testing.assert_allclose(oak.t_0to1[:3, 3], [-0.075, 0, 0])
     np.testing.assert_allclose(oak.t_0to1[:3, :3], np.eye(3))
     assert oak.k0[0, 2] == 300.0 and oak.k1[0, 2] == 301.0
-    assert moto.k1[0, 2] - moto.k0[0, 2] == pytest.approx(pose.MOTO_DOFFS)
-    np.testing.assert_allclose(moto.t_0to1[:3, 3], [-pose.MOTO_BASELINE / 1000, 0, 0])
+    assert moto.k1[0, 2] - moto.k0[0, 2] == pytest.approx(real_sets.MOTO_DOFFS)
+    np.testing.assert_allclose(moto.t_0to1[:3, 3], [-real_sets.MOTO_BASELINE / 1000, 0, 0])
     readme = (out / "README.md").read_text()
     assert "SYNTHETIC" in readme and "--seed 5" in readme and "never commit" in readme
 

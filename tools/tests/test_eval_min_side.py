@@ -1,4 +1,4 @@
-"""Tests of `tools.train.peers.MinSide`, the evaluation's `--min-side`."""
+"""Tests of `tools.eval.extractors.MinSide`, the evaluation's `--min-side`."""
 
 import pytest
 
@@ -6,7 +6,7 @@ pytest.importorskip("torch")
 cv2 = pytest.importorskip("cv2")
 np = pytest.importorskip("numpy")
 
-from tools.train.peers import MinSide, scaled_to_longest_side  # noqa: E402
+from tools.eval.extractors import MinSide, scaled_to_longest_side  # noqa: E402
 
 
 def test_scaled_sizes_round_as_the_rust_function():
@@ -72,7 +72,7 @@ def test_preprocess_fit_scales_in_float_and_pads():
 
 def test_our_extractor_upscales_small_images_only():
     from tools.liftfeat.model import LiftFeat
-    from tools.train.peers import ForwardCache, OursExtractor
+    from tools.eval.extractors import ForwardCache, OursExtractor
 
     torch = pytest.importorskip("torch")
     torch.manual_seed(0)

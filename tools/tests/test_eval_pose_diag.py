@@ -1,4 +1,4 @@
-"""The stereo pose diagnosis (tools/train/pose_diag.py) on exact synthetic pairs."""
+"""The stereo pose diagnosis (tools/eval/pose_diag.py) on exact synthetic pairs."""
 
 import numpy as np
 import pytest
@@ -6,8 +6,8 @@ import pytest
 pytest.importorskip("torch")
 cv2 = pytest.importorskip("cv2")
 
-from tools.train import pose_diag  # noqa: E402
-from tools.train.pose import intrinsics  # noqa: E402
+from tools.eval import pose_diag  # noqa: E402
+from tools.eval.pose import intrinsics  # noqa: E402
 
 #: Points of the synthetic scene, its seed, baseline (scene units) and focal (px).
 POINTS, SEED, BASELINE, FOCAL = 300, 5, 0.2, 500.0

@@ -6,8 +6,8 @@ pytest.importorskip("torch")
 cv2 = pytest.importorskip("cv2")
 np = pytest.importorskip("numpy")
 
-from tools.eval import stereo_rows  # noqa: E402
-from tools.train import pose  # noqa: E402
+from tools.eval import real_sets, stereo_rows  # noqa: E402
+from tools.eval import pose  # noqa: E402
 
 #: Test image size and principal point.
 H, W, CY, F = 240, 320, 118.0, 300.0
@@ -63,7 +63,7 @@ def test_corrected_intrinsics_remove_the_pose_bias():
     x2 = x - F * baseline / z
     y2 = CY + OFFSET + (1 + SCALE) * (y - CY)
     p1, p2 = np.c_[x, y], np.c_[x2, y2]
-    k_fixed = stereo_rows.corrected_right_k(k, OFFSET, SCALE)
+    k_fixed = real_sets.corrected_right_k(k, OFFSET, SCALE)
     assert k_fixed[1, 1] == pytest.approx(F * (1 + SCALE)) and k_fixed[1, 2] == pytest.approx(CY + OFFSET)
     assert k_fixed[0, 0] == F and k[1, 1] == F
     assert pose.pose_error(p1, p2, k, k, 0) > 2.0

@@ -1,4 +1,4 @@
-"""Tests of tools.train.synthetic_layout (the held-out pairs for the Rust CLI)."""
+"""Tests of tools.eval.synthetic_layout (the held-out pairs for the Rust CLI)."""
 
 import pytest
 
@@ -7,8 +7,8 @@ cv2 = pytest.importorskip("cv2")
 np = pytest.importorskip("numpy")
 
 from tools.eval.layouts import read_hpatches  # noqa: E402
-from tools.train import synthetic_layout  # noqa: E402
-from tools.train.eval import synthetic_pairs  # noqa: E402
+from tools.eval import synthetic_layout  # noqa: E402
+from tools.eval.evaluate import synthetic_pairs  # noqa: E402
 
 #: Pairs and crop of the test (small, for speed).
 PAIRS, CROP = 3, 64
@@ -17,7 +17,7 @@ PAIRS, CROP = 3, 64
 def _photos(root):
     rng = np.random.default_rng(0)
     root.mkdir()
-    # "china.jpg" is a held-out name (tools.train.images.HELDOUT_NAMES).
+    # "china.jpg" is a held-out name (tools.data.images.HELDOUT_NAMES).
     for name in ("a.png", "china.jpg"):
         img = cv2.GaussianBlur(rng.random((200, 200)).astype(np.float32), (0, 0), 3.0)
         cv2.imwrite(str(root / name), np.uint8(255 * (img - img.min()) / (img.max() - img.min())))

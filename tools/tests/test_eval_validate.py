@@ -1,4 +1,4 @@
-"""Tests of the validation scorer (tools.train.validate)."""
+"""Tests of the validation scorer (tools.eval.validate)."""
 
 import json
 
@@ -10,8 +10,8 @@ torch = pytest.importorskip("torch")
 
 from tools.render.pair import random_pair  # noqa: E402
 from tools.render.textures import make_texture  # noqa: E402
-from tools.train import validate  # noqa: E402
-from tools.train.pose import pose_errors  # noqa: E402
+from tools.eval import validate  # noqa: E402
+from tools.eval.pose import pose_errors  # noqa: E402
 
 #: Noise (px) put on exact matches for the alignment to remove.
 NOISE_PX = 1.5

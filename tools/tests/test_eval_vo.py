@@ -1,4 +1,4 @@
-"""Frame-to-frame VO evaluation on the rendered corridor (tools/train/vo_eval.py)."""
+"""Frame-to-frame VO evaluation on the rendered corridor (tools/eval/vo.py)."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("cv2")
 
-from tools.train import vo_eval  # noqa: E402
+from tools.eval import vo as vo_eval  # noqa: E402
 
 #: Points of the synthetic scene and their seed.
 POINTS, SEED = 400, 3

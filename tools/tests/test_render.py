@@ -255,7 +255,7 @@ def test_negative_texture_extent_mirrors_the_texture():
 
 def test_cell_matches_of_a_shifted_plane_equal_the_homography_cell_matches():
     from tools.render.pair import RenderedPair
-    from tools.train.homography import cell_correspondence
+    from tools.render.homography import cell_correspondence
 
     side, z_plane, shift_px = 64, 4.0, 16.0
     k = intrinsics(80.0, 80.0, (side - 1) / 2, (side - 1) / 2)

@@ -10,9 +10,9 @@ np = pytest.importorskip("numpy")
 cv2 = pytest.importorskip("cv2")
 
 from tools.train import losses  # noqa: E402
-from tools.train.homography import CELL, apply_h, cell_correspondence  # noqa: E402
-from tools.train.metrics import mnn_cell_accuracy  # noqa: E402
-from tools.train.pairs import make_batch, make_pair  # noqa: E402
+from tools.render.homography import CELL, apply_h, cell_correspondence  # noqa: E402
+from tools.eval.dense import mnn_cell_accuracy  # noqa: E402
+from tools.render.homography_pairs import make_batch, make_pair  # noqa: E402
 
 SIDE = 64
 CELLS = SIDE // CELL
@@ -164,7 +164,8 @@ def test_resume_restores_step_and_matches_uninterrupted_run(tmp_path):
 
 
 def test_normals_of_an_analytic_plane():
-    from tools.train.normals import normal_angular_loss, normals_from_depth
+    from tools.render.normals import normals_from_depth
+    from tools.train.losses import normal_angular_loss
 
     a, b, c = 0.03, -0.05, 4.0
     v, u = np.mgrid[0:20, 0:30]
@@ -185,7 +186,7 @@ def test_normals_of_an_analytic_plane():
 
 
 def test_pose_error_is_small_for_exact_stereo_and_large_for_rotation():
-    from tools.train.pose import auc, intrinsics, pose_error
+    from tools.eval.pose import auc, intrinsics, pose_error
 
     k = intrinsics(450.0, 320.0, 240.0)
     rng = np.random.default_rng(0)
@@ -209,8 +210,8 @@ def test_pose_error_is_small_for_exact_stereo_and_large_for_rotation():
 def test_seeded_pose_matches_plain_usac_magsac_at_seed_0_and_varies_with_the_seed():
     import cv2
 
-    from tools.train.estimators import essential_params
-    from tools.train.pose import ESSENTIAL_CONF, ESSENTIAL_PX, intrinsics, pose_error, pose_errors
+    from tools.eval.estimators import essential_params
+    from tools.eval.pose import ESSENTIAL_CONF, ESSENTIAL_PX, intrinsics, pose_error, pose_errors
 
     k = intrinsics(450.0, 320.0, 240.0)
     rng = np.random.default_rng(3)
@@ -233,7 +234,7 @@ def test_seeded_pose_matches_plain_usac_magsac_at_seed_0_and_varies_with_the_see
 def test_seeded_homography_matches_plain_usac_magsac_at_seed_0():
     import cv2
 
-    from tools.train.estimators import homography_params
+    from tools.eval.estimators import homography_params
 
     rng = np.random.default_rng(5)
     p1 = rng.uniform(0, 256, (60, 2))
@@ -247,7 +248,7 @@ def test_seeded_homography_matches_plain_usac_magsac_at_seed_0():
 
 
 def test_homography_accuracy_is_per_seed_then_averaged():
-    from tools.train.eval import accuracy
+    from tools.eval.evaluate import accuracy
 
     a = accuracy([[1.0, 4.0], [2.0, 2.0]])
     assert a["@3px"] == pytest.approx(0.75) and a["@3px_min"] == 0.5 and a["@3px_max"] == 1.0
@@ -258,7 +259,7 @@ def test_homography_accuracy_is_per_seed_then_averaged():
 
 
 def test_seeded_auc_averages_per_seed_aucs():
-    from tools.train.pose import seeded_auc
+    from tools.eval.pose import seeded_auc
 
     r = seeded_auc({"a": [0.0, 10.0], "b": [0.0, 0.0]})
     assert r["auc@5"] == pytest.approx(0.75) and r["auc@5_min"] == pytest.approx(0.5) and r["auc@5_max"] == 1.0
@@ -278,7 +279,7 @@ def test_loss_weights_parse_and_reject_unknown_terms():
 
 
 def test_stereo_match_precision():
-    from tools.train.pose import match_precision
+    from tools.eval.pose import match_precision
 
     p1 = np.array([[100.0, 50.0], [200.0, 60.0], [300.0, 70.0]])
     p2 = np.array([[90.0, 50.5], [200.0, 60.0], [290.0, 80.0]])  # good, zero disparity, off-row
@@ -322,7 +323,7 @@ def test_train_only_freezes_the_rest_with_its_batchnorm_statistics():
 
 
 def test_homography_precision_counts_matches_within_3px_of_the_true_h():
-    from tools.train.eval import homography_precision
+    from tools.eval.evaluate import homography_precision
 
     h = np.array([[1.0, 0, 10], [0, 1.0, -5], [0, 0, 1.0]])
     p1 = np.array([[0.0, 0], [20, 30], [40, 10], [5, 5]])
@@ -332,7 +333,7 @@ def test_homography_precision_counts_matches_within_3px_of_the_true_h():
 
 
 def test_extra_images_feed_the_share_of_pairs_asked_for_and_leave_the_default_draws_alone():
-    from tools.train.pairs import make_batch
+    from tools.render.homography_pairs import make_batch
 
     photos = [_smooth_texture(1, 200)]
     extra = [np.full((200, 200), 7, np.uint8) + _smooth_texture(2, 200) // 4]
@@ -346,7 +347,7 @@ def test_extra_images_feed_the_share_of_pairs_asked_for_and_leave_the_default_dr
 
 
 def test_load_extra_reads_every_image_and_bounds_its_side(tmp_path):
-    from tools.train.images import load_extra
+    from tools.data.images import load_extra
 
     (tmp_path / "a").mkdir()
     cv2.imwrite(str(tmp_path / "a" / "big.png"), _smooth_texture(3, 900))

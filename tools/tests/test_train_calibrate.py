@@ -5,6 +5,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from tools.liftfeat.model import LiftFeat  # noqa: E402
+from tools.liftfeat import calibration  # noqa: E402
 from tools.train import calibrate  # noqa: E402
 
 
@@ -26,9 +27,9 @@ def test_fold_rescales_the_logits_exactly(scale, offset):
     x = torch.rand(1, 1, 64, 96, generator=torch.Generator().manual_seed(1))
     with torch.no_grad():
         before = m.forward_train(x)
-        calibrate.fold(m, scale, offset)
+        calibration.fold(m, scale, offset)
         after = m.forward_train(x)
-    want = calibrate.calibrated_logits(before.logits.clone(), scale, offset)
+    want = calibration.calibrated_logits(before.logits.clone(), scale, offset)
     assert torch.allclose(after.logits, want, atol=1e-4 * scale)
     assert not torch.allclose(after.logits, before.logits)
     # descriptors and normals are untouched
@@ -41,7 +42,7 @@ def test_fold_rejects_bad_parameters(scale, offset):
     m = _model()
     w = m.keypoint_head.bn.weight.clone()
     with pytest.raises(ValueError):
-        calibrate.fold(m, scale, offset)
+        calibration.fold(m, scale, offset)
     assert torch.equal(m.keypoint_head.bn.weight, w)
 
 
@@ -50,7 +51,7 @@ def test_fixed_folds_the_given_values_without_a_search(tmp_path):
     m = _model()
     torch.save(m.state_dict(), src)
     assert calibrate.main(["--checkpoint", str(src), "--out", str(out), "--fixed", "6,-2"]) == 0
-    calibrate.fold(m, 6.0, -2.0)
+    calibration.fold(m, 6.0, -2.0)
     got = torch.load(out, weights_only=True)
     assert all(torch.equal(got[k], v) for k, v in m.state_dict().items())
     with pytest.raises(SystemExit):

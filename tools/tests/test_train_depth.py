@@ -7,7 +7,7 @@ np = pytest.importorskip("numpy")
 cv2 = pytest.importorskip("cv2")
 
 from tools.train import depth_pairs  # noqa: E402
-from tools.train.pairs import make_pair, stack  # noqa: E402
+from tools.render.homography_pairs import make_pair, stack  # noqa: E402
 
 SIDE = 96
 CROP = 64

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -29,16 +28,15 @@ import numpy as np
 import torch
 
 from tools.liftfeat import reference
+from tools.liftfeat.calibration import calibrated_logits, fold
 from tools.liftfeat.model import LiftFeat, load_checkpoint
 
 from . import checkpoint
-from .eval import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error
-from .images import DEFAULT_IMAGE_DIR, load_photos
-from .pairs import heldout_pairs
-from .peers import TOP_K
+from tools.eval.evaluate import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error
+from tools.data.images import DEFAULT_IMAGE_DIR, load_photos
+from tools.render.homography_pairs import heldout_pairs
+from tools.eval.extractors import TOP_K
 
-#: Index of the "no keypoint" logit.
-NO_KEYPOINT = 64
 #: Seed of the calibration pairs (distinct from the held-out seed 12345).
 CALIBRATION_SEED = 777
 #: Number and crop side of the calibration pairs.
@@ -47,28 +45,6 @@ CALIBRATION_CROP = 256
 #: Grid of logit scales a and "no keypoint" offsets b that is searched.
 SCALES = (1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 NONE_OFFSETS = (0.0, -2.0, -4.0)
-
-
-def fold(model: LiftFeat, scale: float, none_offset: float) -> None:
-    """Rewrite the keypoint head so that its logits become scale * K + none_offset * e_64.
-
-    Raises:
-        ValueError: `scale` is not a positive finite number or `none_offset` is not finite.
-    """
-    if not (math.isfinite(scale) and scale > 0.0) or not math.isfinite(none_offset):
-        raise ValueError(f"need a finite scale > 0 and a finite offset, got {scale}, {none_offset}")
-    bn = model.keypoint_head.bn
-    with torch.no_grad():
-        bn.weight.mul_(scale)
-        bn.bias.mul_(scale)
-        bn.bias[NO_KEYPOINT] += none_offset
-
-
-def calibrated_logits(logits: torch.Tensor, scale: float, none_offset: float) -> torch.Tensor:
-    """The logits `fold` produces, computed from unfolded ones (B x 65 x h x w)."""
-    out = logits * scale
-    out[:, NO_KEYPOINT] += none_offset
-    return out
 
 
 def _to8(img: np.ndarray) -> np.ndarray:

@@ -3,7 +3,7 @@
 Pair type (b) of issue 7: `tools.render` ray-casts textured planes and boxes
 from two camera poses with exact depth; the cell correspondences come from
 that depth and the normal labels from the paper's finite-difference formula
-(`tools.train.normals.normals_from_depth`, MODEL.md section 6).
+(`tools.render.normals.normals_from_depth`, MODEL.md section 6).
 
 `--depth-dir DIR` (a user's own data) holds image + depth map pairs:
 
@@ -27,11 +27,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .homography import WarpConfig, cell_correspondence, sample_relative, warp
-from .images import find_images, load_gray
-from .normals import load_depth, normals_from_depth
-from .pairs import PIXEL_MAX, PairBatch
-from .photometric import PhotoConfig, augment
+from tools.render.homography import WarpConfig, cell_correspondence, sample_relative, warp
+from tools.data.images import find_images, load_gray
+from tools.render.normals import load_depth, normals_from_depth
+from tools.render.homography_pairs import PIXEL_MAX, PairBatch
+from tools.render.photometric import PhotoConfig, augment
 
 #: Millimetres per metre: rendered depth (metres) is labelled in millimetres.
 RENDER_DEPTH_SCALE = 1000.0

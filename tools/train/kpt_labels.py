@@ -2,7 +2,7 @@
 
 - `xfeat`: XFeat's keypoints (its heatmap's 5x5 peaks above the threshold).
   Almost every cell gets a label, but XFeat's peaks repeat within 1 px on
-  only ~12 % of points (`tools.train.localisation`).
+  only ~12 % of points (`tools.eval.localisation`).
 - `aliked`: ALIKED's keypoints, from its full-resolution score map, as the
   paper does with ALIKE. Sparser (~20 % of cells at 0.05) and far more
   repeatable (~30 % within 1 px); the other cells are labelled "no keypoint".
@@ -63,7 +63,7 @@ class KeypointLabeler:
         self.shape = None
         self.shape_labels = None
         if source != "xfeat" and aliked is None:
-            from .aliked import AlikedTeacher
+            from tools.eval.aliked import AlikedTeacher
             self.aliked = AlikedTeacher()
 
     def _labels(self, hm: torch.Tensor, threshold: float, h_1to2, b: int) -> torch.Tensor:

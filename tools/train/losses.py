@@ -104,3 +104,15 @@ def pair_descriptor_loss(cells1: torch.Tensor, cells2: torch.Tensor,
     losses = [dual_softmax(cells1[b, i1], cells2[b, i2])
               for b, (i1, i2) in enumerate(zip(idx1, idx2))]
     return torch.stack(losses).mean()
+
+
+def normal_angular_loss(pred: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Mean angle (radians) between predicted and target normals over valid pixels.
+
+    pred, target: B x 3 x H x W; valid: B x H x W bool.
+    """
+    cos = F.cosine_similarity(pred, target, dim=1)
+    cos = cos.clamp(-1.0 + 1e-6, 1.0 - 1e-6)
+    if not bool(valid.any()):
+        return pred.sum() * 0.0
+    return torch.acos(cos[valid]).mean()

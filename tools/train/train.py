@@ -29,19 +29,14 @@ from tqdm import tqdm
 from tools.liftfeat.model import LiftFeat, TrainOutputs
 
 from . import checkpoint, losses
-from .images import DEFAULT_IMAGE_DIR, MAX_SIDE, load_extra, load_photos
+from tools.data.images import DEFAULT_IMAGE_DIR, MAX_SIDE, load_extra, load_photos
 from .depth_pairs import append, load_depth_dir, normal_pairs
-from .metrics import mnn_cell_accuracy
-from .normals import normal_angular_loss
-from .pairs import PairBatch, heldout_pairs, make_batch, stack
+from tools.eval.dense import XFeatDense, heldout_accuracy, student_fn, xfeat_fn
+from tools.render.homography_pairs import HELDOUT_CROP, HELDOUT_PAIRS, PairBatch, heldout_pairs, make_batch
 from .kpt_labels import ALIKED_LABEL_THRESHOLD, SOURCES, KeypointLabeler
 from .pair_labels import repeatability_loss
-from .teacher import TEACHER_THRESHOLD, XFeatTeacher
+from .teacher import TEACHER_THRESHOLD
 
-#: Number of fixed held-out pairs.
-HELDOUT_PAIRS = 16
-#: Crop side of the held-out pairs (fixed, independent of --crop).
-HELDOUT_CROP = 256
 #: Distance between the step seeds of two run seeds.
 SEED_STRIDE = 1_000_003
 #: Gradient clipping norm (MODEL.md section 6).
@@ -132,7 +127,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--eval-every", type=int, default=100, help="held-out evaluation interval")
     p.add_argument("--snapshot-every", type=int, default=0,
                    help="also keep the plain weights of every N-th step as OUT/snap_N.pth, "
-                        "for tools.train.validate (0: off)")
+                        "for tools.eval.validate (0: off)")
     p.add_argument("--weights", type=parse_weights, default=LossWeights(),
                    help="loss weights, e.g. desc_distill=10,desc_lifted=0.25")
     p.add_argument("--label-threshold", type=float, default=TEACHER_THRESHOLD,
@@ -159,7 +154,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                         "is frozen, its BatchNorm statistics included (default: everything)")
     p.add_argument("--heldout-dir", type=Path,
                    help="draw the held-out monitoring pairs (and best.pth) from these images, e.g. "
-                        "data/val_images, instead of the held-out photos that tools.train.eval uses")
+                        "data/val_images, instead of the held-out photos that tools.eval.evaluate uses")
     p.add_argument("--heldout-pairs", type=int, default=HELDOUT_PAIRS)
     p.add_argument("--heldout-crop", type=int, default=HELDOUT_CROP)
     args = p.parse_args(argv)
@@ -180,7 +175,7 @@ def learning_rate(base: float, step: int, decay_steps: int) -> float:
     return base * math.pow(0.5, step // max(1, decay_steps))
 
 
-def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
+def batch_losses(model: LiftFeat, teacher: XFeatDense, batch: PairBatch,
                  gen: torch.Generator, w: LossWeights, bf16: bool = True,
                  labeler: KeypointLabeler | None = None) -> tuple[torch.Tensor, dict]:
     """Total loss and its named parts for one batch (student under bf16 autocast if `bf16`).
@@ -212,40 +207,11 @@ def batch_losses(model: LiftFeat, teacher: XFeatTeacher, batch: PairBatch,
     raw = losses.cells(out.raw)
     parts["desc_raw"] = losses.pair_descriptor_loss(raw[:b], raw[b:], batch.idx1, batch.idx2)
     if batch.normals is not None:
-        parts["normal"] = normal_angular_loss(out.normals, batch.normals, batch.normal_valid)
+        parts["normal"] = losses.normal_angular_loss(out.normals, batch.normals, batch.normal_valid)
     # Zero-weight terms stay in the log but out of the graph, so that backward
     # skips the heads only they reach (the normal head under desc_lifted=0,normal=0).
     total = sum(getattr(w, k) * v for k, v in parts.items() if getattr(w, k) != 0.0)
     return total, {k: float(v.detach()) for k, v in parts.items()}
-
-
-@torch.no_grad()
-def heldout_accuracy(fn, pairs) -> dict:
-    """Mean MNN cell accuracy of `fn(images) -> (lifted, raw)` over held-out pairs."""
-    batch = stack(pairs)
-    acc = {"lifted": 0.0, "raw": 0.0}
-    d1_l, d1_r = fn(batch.img1)
-    d2_l, d2_r = fn(batch.img2)
-    for i, (i1, i2) in enumerate(zip(batch.idx1, batch.idx2)):
-        acc["lifted"] += mnn_cell_accuracy(d1_l[i], d2_l[i], i1, i2) / len(pairs)
-        acc["raw"] += mnn_cell_accuracy(d1_r[i], d2_r[i], i1, i2) / len(pairs)
-    return acc
-
-
-def student_fn(model: LiftFeat):
-    """Held-out descriptor function of the student (eval mode)."""
-    def fn(x):
-        out = model.forward_train(x)
-        return out.lifted, out.raw
-    return fn
-
-
-def teacher_fn(teacher: XFeatTeacher):
-    """Held-out descriptor function of the teacher (raw descriptors twice)."""
-    def fn(x):
-        d, _ = teacher(x)
-        return d, d
-    return fn
 
 
 def cpu_has_fast_bf16(cpuinfo: str | None = None) -> bool:
@@ -279,7 +245,7 @@ def main(argv=None) -> None:
     extra, extra_names = load_extra(args.extra_images) if args.extra_images else ([], [])
     monitor = load_extra(args.heldout_dir, MAX_SIDE)[0] if args.heldout_dir else photos.heldout
     held = heldout_pairs(monitor, args.heldout_pairs, args.heldout_crop)
-    teacher = XFeatTeacher()
+    teacher = XFeatDense()
     model = LiftFeat().to(memory_format=torch.channels_last)
     frozen = freeze_others(model, args.train_only)
     trainable = [q for q in model.parameters() if q.requires_grad]
@@ -309,7 +275,7 @@ def main(argv=None) -> None:
             f.write(json.dumps(rec) + "\n")
 
     if step == 0:
-        t_acc = heldout_accuracy(teacher_fn(teacher), held)
+        t_acc = heldout_accuracy(xfeat_fn(teacher), held)
         log({"step": 0, "event": "start", "train_photos": photos.train_names, "extra_images": len(extra),
              "heldout_photos": photos.heldout_names, "teacher_heldout_acc": t_acc["raw"],
              "bf16_autocast": bf16, "args": {k: str(v) for k, v in vars(args).items()}})
