@@ -16,8 +16,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .estimators import homography_params
 from tools.render.homography import apply_h
+
+from .estimators import homography_params
 
 #: Half side of the aligned patch (pixels): an 11 x 11 patch.
 RADIUS = 5

@@ -36,15 +36,15 @@ from tools.liftfeat.model import load_checkpoint
 from tools.render.homography_pairs import HELDOUT_CROP, HELDOUT_PAIRS, heldout_pairs
 from tools.render.normals import normals_from_depth
 
+from . import vo
+from .align import aligned_matches, guided_homography
+from .bar import bar_summary, print_bar
+from .dense import XFeatDense, heldout_accuracy, student_fn, xfeat_fn
 from .estimators import SEEDS, homography_params
+from .extractors import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
 from .pose import match_precision, pose_errors, seeded_auc, stereo_pairs
 from .real_sets import (EVAL_DIR, MOTO_BASELINE, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, OPENCV_DATA, SUZANNE_K, SUZANNE_R1,
                         SUZANNE_R2, VISMATCH_CORNERS, VISMATCH_DATA)
-from .align import aligned_matches, guided_homography
-from .bar import bar_summary, print_bar
-from .extractors import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
-from .dense import XFeatDense, heldout_accuracy, student_fn, xfeat_fn
-from . import vo
 
 #: Corner-error thresholds (pixels) of the homography accuracy.
 THRESHOLDS = (3, 5, 7)

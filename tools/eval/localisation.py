@@ -21,12 +21,13 @@ import cv2
 import numpy as np
 import torch
 
-from tools.liftfeat.model import load_checkpoint
-
-from .evaluate import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error, synthetic_pairs
-from tools.render.homography import apply_h
 from tools.data.images import DEFAULT_IMAGE_DIR
+from tools.liftfeat.model import load_checkpoint
+from tools.render.homography import apply_h
+from tools.render.homography_pairs import HELDOUT_CROP
+
 from .aliked import DEFAULT_MODEL, AlikedExtractor
+from .evaluate import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error, synthetic_pairs
 from .extractors import TOP_K, CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 
 #: Methods measured, in print order.

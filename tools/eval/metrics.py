@@ -24,8 +24,8 @@ import math
 import cv2
 import numpy as np
 
-from tools.eval.estimators import homography_params
-from tools.eval.pose import auc as pose_auc
+from .estimators import homography_params
+from .pose import auc as pose_auc
 
 #: Homography estimator settings.
 H_THRESHOLD_PX, H_CONFIDENCE, MAX_ITERATIONS = 3.0, 0.999, 10_000

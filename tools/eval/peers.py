@@ -23,10 +23,9 @@ from pathlib import Path
 
 import cv2
 
-from tools.eval.extractors import TOP_K
-
 from . import layouts, metrics, plot, report, runner, rust_cli
 from .extractors import DEFAULT_CHECKPOINT, METHODS, make_extractors
+from .extractors import TOP_K
 
 #: Sampler seeds of each estimate: one seed is one draw of the estimator.
 DEFAULT_SEEDS = 10

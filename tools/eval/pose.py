@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from .estimators import SEEDS, essential_params
-from .real_sets import (MOTO_BASELINE, MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, OAKD_DATA,
+from .real_sets import (MOTO_CX, MOTO_CY, MOTO_DOFFS, MOTO_F, MOTORCYCLE_DATA, OAKD_DATA,
                         OAKD_ROW_OFFSET_PX, OAKD_ROW_SCALE, corrected_right_k)
 
 #: Essential-matrix inlier threshold (pixels) and confidence.

@@ -41,9 +41,9 @@ import torch
 from tools.liftfeat.model import load_checkpoint
 
 from .estimators import SEEDS
-from .real_sets import EVAL_DIR
 from .extractors import CvExtractor, ForwardCache, OursExtractor, XFeatExtractor, match
 from .pose import ESSENTIAL_PX, ROW_TOL_PX, T_GT, estimate_essential, pose_errors, seeded_auc, stereo_pairs
+from .real_sets import EVAL_DIR
 from .validate import RENDER_SIZE, RENDERED_PAIRS, VAL_DIR, load_validation, parse_size, rendered_pairs
 
 #: Noise (px) of the perturbed run: a tenth of a pixel peak to peak.

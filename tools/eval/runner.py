@@ -15,10 +15,9 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from tools.eval import align as guided
-from tools.eval.extractors import match
-
+from . import align as guided
 from . import metrics
+from .extractors import match
 from .layouts import HPair, PosePair
 
 #: Marker of synthetic sequences in their names.

@@ -16,10 +16,11 @@ from pathlib import Path
 
 import cv2
 
-from tools.eval.layouts import write_sequence
-
-from .evaluate import HELDOUT_CROP, synthetic_pairs
 from tools.data.images import DEFAULT_IMAGE_DIR
+from tools.render.homography_pairs import HELDOUT_CROP, HELDOUT_PAIRS
+
+from .evaluate import synthetic_pairs
+from .layouts import write_sequence
 
 
 def _bgr(img):

@@ -32,20 +32,20 @@ import cv2
 import numpy as np
 import torch
 
+from tools.data.images import find_images, load_gray
 from tools.liftfeat.calibration import fold
 from tools.liftfeat.model import load_checkpoint
 from tools.render.camera import relative_pose
+from tools.render.homography_pairs import HELDOUT_CROP, heldout_pairs
 from tools.render.pair import random_pair
 from tools.render.textures import make_texture
 
 from .align import aligned_matches
+from .dense import heldout_accuracy, student_fn
 from .estimators import SEEDS
 from .evaluate import THRESHOLDS, accuracy, corner_error, estimate
-from tools.data.images import find_images, load_gray
-from tools.render.homography_pairs import heldout_pairs
 from .extractors import CvExtractor, ForwardCache, MinSide, OursExtractor, XFeatExtractor, match
 from .pose import AUC_DEG, pose_errors, seeded_auc
-from .dense import heldout_accuracy, student_fn
 
 #: Folder of the validation textures (tools/data/fetch --val).
 VAL_DIR = Path("data/val_images")

@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 
 from .align import aligned_matches
-from .extractors import match
 from .estimators import essential_params
+from .extractors import match
 from .pose import ESSENTIAL_CONF, ESSENTIAL_PX, MIN_MATCHES
 
 #: The rendered corridor of the Rust VO test.

@@ -22,7 +22,6 @@ import pathlib
 import sys
 import tempfile
 
-import numpy as np
 import onnx
 
 from .export import INPUT_NAME

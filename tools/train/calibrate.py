@@ -27,15 +27,15 @@ import cv2
 import numpy as np
 import torch
 
+from tools.data.images import DEFAULT_IMAGE_DIR, load_photos
+from tools.eval.evaluate import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error
+from tools.eval.extractors import TOP_K
 from tools.liftfeat import reference
 from tools.liftfeat.calibration import calibrated_logits, fold
 from tools.liftfeat.model import LiftFeat, load_checkpoint
+from tools.render.homography_pairs import heldout_pairs
 
 from . import checkpoint
-from tools.eval.evaluate import MIN_MATCHES, RANSAC_PX, THRESHOLDS, corner_error
-from tools.data.images import DEFAULT_IMAGE_DIR, load_photos
-from tools.render.homography_pairs import heldout_pairs
-from tools.eval.extractors import TOP_K
 
 #: Seed of the calibration pairs (distinct from the held-out seed 12345).
 CALIBRATION_SEED = 777

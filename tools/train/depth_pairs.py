@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tools.render.homography import WarpConfig, cell_correspondence, sample_relative, warp
 from tools.data.images import find_images, load_gray
-from tools.render.normals import load_depth, normals_from_depth
+from tools.render.homography import WarpConfig, cell_correspondence, sample_relative, warp
 from tools.render.homography_pairs import PIXEL_MAX, PairBatch
+from tools.render.normals import load_depth, normals_from_depth
 from tools.render.photometric import PhotoConfig, augment
 
 #: Millimetres per metre: rendered depth (metres) is labelled in millimetres.

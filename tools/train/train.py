@@ -26,13 +26,13 @@ import cv2
 import torch
 from tqdm import tqdm
 
+from tools.data.images import DEFAULT_IMAGE_DIR, MAX_SIDE, load_extra, load_photos
+from tools.eval.dense import XFeatDense, heldout_accuracy, student_fn, xfeat_fn
 from tools.liftfeat.model import LiftFeat, TrainOutputs
+from tools.render.homography_pairs import HELDOUT_CROP, HELDOUT_PAIRS, PairBatch, heldout_pairs, make_batch
 
 from . import checkpoint, losses
-from tools.data.images import DEFAULT_IMAGE_DIR, MAX_SIDE, load_extra, load_photos
 from .depth_pairs import append, load_depth_dir, normal_pairs
-from tools.eval.dense import XFeatDense, heldout_accuracy, student_fn, xfeat_fn
-from tools.render.homography_pairs import HELDOUT_CROP, HELDOUT_PAIRS, PairBatch, heldout_pairs, make_batch
 from .kpt_labels import ALIKED_LABEL_THRESHOLD, SOURCES, KeypointLabeler
 from .pair_labels import repeatability_loss
 from .teacher import TEACHER_THRESHOLD
