@@ -1,1 +1,1 @@
-"""Python tooling of the liftfeat project (PyTorch model, export, fixtures)."""
+"""Python side of liftfeat: PyTorch reference, export, data, synthetic pairs, evaluation, training, benchmarks."""

@@ -1,1 +1,1 @@
-"""Speed comparison of LiftFeat implementations on one machine (issue #8)."""
+"""Speed and output-drift comparison of the LiftFeat implementations on one machine."""

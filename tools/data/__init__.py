@@ -1,1 +1,1 @@
-"""Data fetching for training and evaluation (files come from package registries)."""
+"""Fetching (from package registries) and loading of the training, validation and evaluation files."""

@@ -1,1 +1,1 @@
-"""Evaluation sets in standard layouts and the peer comparison (issue 5)."""
+"""Evaluation of checkpoints and of the peers (ORB, SIFT, XFeat) on held-out, rendered and public pairs."""

@@ -191,7 +191,7 @@ def main(argv=None) -> None:
                         "the plain VO rows use one unseeded run)")
     p.add_argument("--align", action="store_true",
                    help="refine every method's homographies by guided patch alignment "
-                        "(tools.train.patch_refine; the Rust `eval hpatches --align`), and "
+                        "(tools.eval.align; the Rust `eval hpatches --align`), and "
                         "estimate its poses and VO steps from the matches that align "
                         "(translation only; the Rust `eval pairs --align`, `vo --align`)")
     p.add_argument("--oakd-calibration", choices=("row-corrected", "nominal"), default="row-corrected",
@@ -199,7 +199,7 @@ def main(argv=None) -> None:
                         "or as the dataset gives it")
     p.add_argument("--min-side", type=int, metavar="N",
                    help="run every method on images scaled up so their longest side is at least N px "
-                        "(ours in float as the CLI's --min-side, the peers on 8 bits: peers.MinSide); "
+                        "(ours in float as the CLI's --min-side, the peers on 8 bits: extractors.MinSide); "
                         "larger images are unchanged")
     p.add_argument("--json", type=Path, help="write the results here")
     args = p.parse_args(argv)

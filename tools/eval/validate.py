@@ -167,7 +167,7 @@ def main(argv=None) -> int:
     p.add_argument("--peers", action="store_true", help="also score XFeat, ORB and SIFT")
     p.add_argument("--min-side", type=int, metavar="N",
                    help="run every method on images scaled up so their longest side is at least N px "
-                        "(ours in float as the CLI's --min-side, the peers on 8 bits: peers.MinSide)")
+                        "(ours in float as the CLI's --min-side, the peers on 8 bits: extractors.MinSide)")
     p.add_argument("--align", action="store_true",
                    help="refine every method's matches by patch alignment (as tools.eval.evaluate --align)")
     p.add_argument("--threads", type=int, default=1)

@@ -1,0 +1,1 @@
+"""Tests of the Python tools (pytest; skipped when torch is missing)."""

@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("cv2")
 
-from tools.eval import vo as vo_eval  # noqa: E402
+from tools.eval import vo  # noqa: E402
 
 #: Points of the synthetic scene and their seed.
 POINTS, SEED = 400, 3
@@ -37,7 +37,7 @@ def scene_extractor(sequence):
 
 @pytest.fixture(scope="module")
 def sequence():
-    seq = vo_eval.load_sequence()
+    seq = vo.load_sequence()
     if seq is None:
         pytest.skip("tests/data/vo/rendered is missing")
     return seq
@@ -59,7 +59,7 @@ def test_exact_correspondences_give_the_true_motion(sequence):
     def extract(img):
         kps, eye = scene_extractor(sequence)(img)
         return kps, torch.from_numpy(eye)
-    r = vo_eval.evaluate(extract, sequence)
+    r = vo.evaluate(extract, sequence)
     assert r["failed_steps"] == 0 and r["steps"] == 11
     assert r["rotation_mean_deg"] < EXACT_DEG
     assert r["translation_mean"] < EXACT_T and r["ate_rmse"] < EXACT_T
@@ -74,7 +74,7 @@ def test_seeded_runs_reuse_one_extraction_and_agree_on_exact_matches(sequence):
         calls.append(1)
         kps, eye = scene_extractor(sequence)(img)
         return kps, torch.from_numpy(eye)
-    r = vo_eval.evaluate_seeds(extract, sequence, 3)
+    r = vo.evaluate_seeds(extract, sequence, 3)
     assert len(calls) == 12 and r["seeds"] == 3 and r["failed_steps"] == 0
     assert r["ate_rmse"]["max"] < EXACT_T
     assert r["ate_rmse"]["min"] <= r["ate_rmse"]["median"] <= r["ate_rmse"]["max"]
@@ -83,9 +83,9 @@ def test_seeded_runs_reuse_one_extraction_and_agree_on_exact_matches(sequence):
 
 def test_no_matches_are_failed_steps_not_a_crash(sequence):
     empty = lambda img: (np.zeros((0, 2), np.float32), np.zeros((0, 32), np.uint8))  # noqa: E731
-    r = vo_eval.evaluate(empty, sequence)
+    r = vo.evaluate(empty, sequence)
     assert r["failed_steps"] == 11
-    assert r["rotation_mean_deg"] == vo_eval.FAILED_STEP_DEG
+    assert r["rotation_mean_deg"] == vo.FAILED_STEP_DEG
     # Identity steps: the error is the whole step, a fraction of about 1.
     assert r["translation_fraction"] == pytest.approx(1.0, abs=1e-9)
 
@@ -97,4 +97,4 @@ def test_a_frame_count_mismatch_is_an_error(tmp_path):
     (tmp_path / "intrinsics.txt").write_text("100 100 4 4\n")
     (tmp_path / "poses.txt").write_text("1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1 1\n")
     with pytest.raises(ValueError, match="1 frames but 2 poses"):
-        vo_eval.load_sequence(tmp_path)
+        vo.load_sequence(tmp_path)
