@@ -60,7 +60,7 @@ DEFAULT_RUNS = 3
 WARMUP = 1
 #: Milliseconds per second.
 MS = 1000.0
-#: Goals of issue #8: (key, description, limit, "ratio" or "ms").
+#: Speed goals: (key, description, limit, "ratio" or "ms").
 GOALS = (
     ("extract_ratio", "extract <= 0.4x PyTorch extract", 0.4),
     ("network_ratio", "network <= 0.8x PyTorch forward", 0.8),
@@ -109,7 +109,7 @@ class PythonEngines:
         import torch
 
         from tools.liftfeat import reference as ref
-        from tools.liftfeat.bench import ort_session
+        from tools.liftfeat.bench import ort_model
         from tools.liftfeat.export import INPUT_NAME, OUTPUT_NAMES
         from tools.liftfeat.model import load_checkpoint
 
@@ -125,7 +125,7 @@ class PythonEngines:
         }
         for label, path in (("onnxruntime fp32", args.onnx), ("onnxruntime int8", args.int8)):
             if path is not None:
-                sess = ort_session(path, args.threads)
+                sess = ort_model(path, args.threads)
                 self.calls[label] = lambda s=sess: s.run(names, feed)
 
     def round(self, runs):

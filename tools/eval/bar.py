@@ -1,4 +1,4 @@
-"""The bar of the training issue, read from one evaluation's results.
+"""The bar (better than ORB and SIFT on homography and pose), read from one evaluation's results.
 
     python -m tools.eval.bar RESULTS.json [--diag POSE_DIAG.json] [--ours "ours (lifted R)"] [--json bar.json]
 
@@ -39,7 +39,7 @@ from .pose import AUC_DEG, auc, seeded_auc
 
 #: The method the bar is about, as `tools.eval.evaluate` names it.
 OURS = "ours (lifted R)"
-#: The peers ours must beat (issue: "better than ORB and SIFT").
+#: The peers ours must beat ("better than ORB and SIFT").
 BAR_PEERS = ("orb", "sift")
 #: Homography thresholds (pixels), as `tools.eval.evaluate.THRESHOLDS`.
 H_THRESHOLDS = (3, 5, 7)
@@ -61,7 +61,7 @@ def _span(values) -> dict:
 
 def _per_seed(r: dict, t: int):
     """Per-seed accuracies of one set's result at `t` px, or None for results
-    written before the per-seed lists existed."""
+    without per-seed lists."""
     return r.get(f"@{t}px_per_seed")
 
 
@@ -308,7 +308,7 @@ def main(argv=None) -> None:
     p.add_argument("results", type=Path, help="JSON written by tools.eval.evaluate --json")
     p.add_argument("--ours", default=OURS, help="the method the bar is about")
     p.add_argument("--synthetic-pairs", type=int, metavar="N",
-                   help="pairs of the synthetic set, for results written before eval recorded it")
+                   help="pairs of the synthetic set, for results that do not record it")
     p.add_argument("--diag", type=Path, help="a tools.eval.pose_diag JSON: its jittered motorcycle figures")
     p.add_argument("--json", type=Path, help="write the summary here")
     args = p.parse_args(argv)

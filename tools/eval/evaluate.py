@@ -18,7 +18,7 @@ row-aligned matches); (4) the mean angle between our normal head and
 the finite-difference normals of motorcycle's ground-truth depth; (5)
 frame-to-frame VO on the rendered corridor of the Rust VO test
 (:mod:`tools.eval.vo`: rotation, translation and ATE errors); (6)
-the issue's bar, every pair pooled (:mod:`tools.eval.bar`).
+the bar, every pair pooled (:mod:`tools.eval.bar`).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Score checkpoints on the validation textures, for choosing between them.
 
-    python -m tools.eval.validate --checkpoint runs/k20/snap_100.pth runs/k20/snap_200.pth \
+    python -m tools.eval.validate --checkpoint runs/NAME/snap_100.pth runs/NAME/snap_200.pth \
         --fold 6,-2 [--peers] [--json out.json]
 
 The validation textures (`python -m tools.data.fetch --val`, data/val_images/:

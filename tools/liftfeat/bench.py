@@ -51,8 +51,8 @@ def bench_image(height: int, width: int) -> np.ndarray:
     return np.repeat(np.clip(base, 0, 255).astype(np.uint8)[:, :, None], 3, axis=2)
 
 
-def ort_session(path, threads: int):
-    """onnxruntime CPU session with the given intra-op threads."""
+def ort_model(path, threads: int):
+    """The ONNX model loaded in onnxruntime on CPU with the given intra-op threads."""
     import onnxruntime as ort
 
     opts = ort.SessionOptions()
@@ -74,11 +74,11 @@ def run(height, width, threads, runs, warmup, checkpoint=None, int8=None):
     with tempfile.TemporaryDirectory() as tmp:
         path = pathlib.Path(tmp) / "m.onnx"
         export(model, path, x.shape[2], x.shape[3])
-        sess = ort_session(path, threads)
+        sess = ort_model(path, threads)
         feed = {INPUT_NAME: x.numpy()}
         rows.append(("onnxruntime f32 network", *timed(lambda: sess.run(list(OUTPUT_NAMES), feed), runs, warmup)))
     if int8 is not None:
-        sess8 = ort_session(int8, threads)
+        sess8 = ort_model(int8, threads)
         rows.append(("onnxruntime int8 network", *timed(lambda: sess8.run(list(OUTPUT_NAMES), feed), runs, warmup)))
     return rows
 

@@ -46,12 +46,12 @@ CORRECT_PX = 3.0
 NOISE_SIGMA = 1.0
 #: Seed of the control noise.
 NOISE_SEED = 0
-#: Threads of the onnxruntime sessions.
+#: Intra-op threads of onnxruntime.
 THREADS = 2
 
 
-def session(path):
-    """A CPU onnxruntime session."""
+def ort_model(path):
+    """The ONNX model loaded in onnxruntime on CPU."""
     import onnxruntime as ort
 
     opts = ort.SessionOptions()
@@ -70,7 +70,7 @@ def views(path, height, width):
 
 
 def features(sess, rgb, noise=None):
-    """Reference Features of one view from an ONNX session (optional input noise)."""
+    """Reference Features of one view from an onnxruntime model (optional input noise)."""
     x = gray_input(rgb)
     if noise is not None:
         x = (x + noise.normal(0.0, NOISE_SIGMA / ref.PIXEL_MAX, x.shape)).astype(np.float32)
@@ -113,7 +113,7 @@ def descriptor_cosine(f1, f2):
 def measure(f32_path, int8_path, count=DEFAULT_COUNT, photo_dir=PHOTO_DIR):
     """Per-photo rows: name, keypoints, IoU, matches, agreement, cosine."""
     height, width = input_size(f32_path)
-    s32, s8 = session(f32_path), session(int8_path)
+    s32, s8 = ort_model(f32_path), ort_model(int8_path)
     rows = []
     noise = np.random.default_rng(NOISE_SEED)
     for path in evaluation_photos(photo_dir)[:count]:

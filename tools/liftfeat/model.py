@@ -1,7 +1,7 @@
 """The LiftFeat network (MODEL.md sections 2-4).
 
 ``LiftFeat().state_dict()`` has exactly the 195 keys and shapes of
-``shared/spec/state_dict.tsv``, so an authors' checkpoint loads with
+``tools/liftfeat/state_dict.tsv``, so an authors' checkpoint loads with
 ``load_state_dict(strict=True)``.
 
 Decision: the input ``InstanceNorm2d(1)`` lives inside the network (and so

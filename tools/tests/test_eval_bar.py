@@ -1,4 +1,4 @@
-"""The issue's bar, pooled over pairs (tools/eval/bar.py), on hand-made results."""
+"""The bar, pooled over pairs (tools/eval/bar.py), on hand-made results."""
 
 import json
 
@@ -156,8 +156,9 @@ def test_bootstrap_needs_per_pair_lists():
 
 
 def test_thresholds_match_the_evaluation():
-    from tools.eval import evaluate as evaluation
-    assert bar.H_THRESHOLDS == evaluation.THRESHOLDS
+    pytest.importorskip("torch")
+    from tools.eval import evaluate
+    assert bar.H_THRESHOLDS == evaluate.THRESHOLDS
 
 
 def test_diag_adds_jittered_motorcycle_figures():

@@ -9,7 +9,7 @@ torch = pytest.importorskip("torch")
 from tools.liftfeat.model import LiftFeat, load_checkpoint  # noqa: E402
 from tools.liftfeat.lifting import cells_of_normals  # noqa: E402
 
-#: Copy of shared/spec/state_dict.tsv (195 tensors of the authors' model).
+#: The 195 tensors of the authors' model: names, shapes, dtypes.
 STATE_DICT_TSV = pathlib.Path(__file__).resolve().parents[1] / "liftfeat" / "state_dict.tsv"
 #: A small valid input size (multiples of 32, non-square).
 H, W = 64, 96

@@ -1,7 +1,7 @@
 """Resumable training checkpoints.
 
 A checkpoint holds the model state_dict in the authors' format (keys of
-shared/spec/state_dict.tsv) under ``model``, so ``tools.liftfeat.model.load_checkpoint``
+tools/liftfeat/state_dict.tsv) under ``model``, so ``tools.liftfeat.model.load_checkpoint``
 reads it directly; plus the optimizer state, the step, the torch RNG state and
 the run arguments. Without ``optimizer`` (a shipped model) resuming restarts
 Adam's moments and keeps everything else.

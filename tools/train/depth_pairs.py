@@ -1,6 +1,6 @@
 """Training pairs with normal labels: rendered 3D scenes and a user's images with depth.
 
-Pair type (b) of issue 7: `tools.render` ray-casts textured planes and boxes
+`tools.render` ray-casts textured planes and boxes
 from two camera poses with exact depth; the cell correspondences come from
 that depth and the normal labels from the paper's finite-difference formula
 (`tools.render.normals.normals_from_depth`, MODEL.md section 6).
