@@ -18,8 +18,6 @@ from tools.liftfeat.model import LiftFeat
 from tools.render.homography_pairs import stack
 
 
-
-
 def mnn_cell_accuracy(d1: torch.Tensor, d2: torch.Tensor, idx1: torch.Tensor,
                       idx2: torch.Tensor) -> float:
     """Fraction of ground-truth cell pairs recovered by mutual nearest neighbours.
@@ -81,7 +79,7 @@ def heldout_accuracy(fn, pairs) -> dict:
 
 
 def student_fn(model: LiftFeat):
-    """Held-out descriptor function of the student (eval mode)."""
+    """Held-out descriptor function of our model: (lifted, raw) descriptors."""
     def fn(x):
         out = model.forward_train(x)
         return out.lifted, out.raw
