@@ -1,6 +1,7 @@
 //! Board profiles: the runtime defaults of each supported board, read from
 //! the `[liftfeat]` tables of `boards/*.toml` (compiled in, so the cargo
-//! config fragment that builds for a board also says how to run there).
+//! config fragment that builds for a board also says how to run there;
+//! the crate's `boards/` links to the repository's, `files.rs`).
 //!
 //! ```no_run
 //! use liftfeat::{BoardProfile, Extractor, Image, Model};
@@ -187,23 +188,59 @@ impl BoardProfile {
 mod tests {
     use super::*;
 
-    #[test]
-    fn every_file_in_boards_is_compiled_in_and_parses() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../boards");
-        let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
+    /// Names of the `*.toml` files in `dir`, sorted.
+    fn toml_names(dir: &std::path::Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
             .unwrap()
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|x| x == "toml"))
             .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
             .collect();
-        on_disk.sort();
+        names.sort();
+        names
+    }
+
+    /// The crate's `boards/`, the files that `files.rs` compiles in.
+    fn crate_boards() -> std::path::PathBuf {
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("boards")
+    }
+
+    #[test]
+    fn every_file_in_boards_is_compiled_in_and_parses() {
+        let on_disk = toml_names(&crate_boards());
         let mut listed: Vec<String> = BoardProfile::names().map(String::from).to_vec();
         listed.sort();
-        assert_eq!(listed, on_disk, "BOARD_FILES and boards/*.toml differ");
+        assert_eq!(
+            listed, on_disk,
+            "BOARD_FILES and runtime-std/boards/*.toml differ"
+        );
         let all = BoardProfile::all().unwrap();
         assert_eq!(all.len(), on_disk.len());
         for p in &all {
             assert_eq!(BoardProfile::by_name(p.name).unwrap(), *p);
+        }
+    }
+
+    /// In the repository, the crate's `boards/` holds every profile of the
+    /// root `boards/` with the same text (links to them); the packaged
+    /// crate has no root `boards/` and skips the comparison.
+    #[test]
+    fn crate_boards_mirror_the_repository_boards() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../boards");
+        if !root.is_dir() {
+            return;
+        }
+        let names = toml_names(&root);
+        assert_eq!(
+            toml_names(&crate_boards()),
+            names,
+            "runtime-std/boards/ must link every boards/*.toml: \
+             cd runtime-std/boards && ln -s ../../boards/<board>.toml ."
+        );
+        for name in &names {
+            let file = format!("{name}.toml");
+            let text = |dir: &std::path::Path| std::fs::read_to_string(dir.join(&file)).unwrap();
+            assert_eq!(text(&crate_boards()), text(&root), "{file} differs");
         }
     }
 
