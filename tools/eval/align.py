@@ -6,7 +6,7 @@ homography puts it: view 1 is warped by that homography and its patch
 around the prediction is slid over view 2, scored by zero-mean normalised
 cross-correlation, with a parabola per axis for the sub-pixel position. The
 homography is then estimated again from the points that aligned.
-`align` alone (translation only, no homography) is the probe's `ncc` form;
+`align` alone is the translation-only form (no homography, any pair);
 `aligned_matches` keeps the matches it aligns (the Rust
 `geometry::align_matches` + `aligned_pairs`, as `vo --align` uses them).
 """
