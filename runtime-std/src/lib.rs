@@ -23,7 +23,8 @@
 //! | [`error`] | the one [`Error`] type |
 //! | [`image`], [`image_view`], [`to_view`] | decoding with a size limit; borrowed gray / RGB / RGBA buffers |
 //! | [`preprocess`] | gray conversion, padding, resize mode (MODEL.md §1) |
-//! | [`model`] | tract: load, pin the input size, check shapes, optimise, run; the native stem and normal head (the first three stages and the normal head on our SIMD 3x3 kernels) |
+//! | [`model`] | tract: load, pin the input size, check shapes, optimise, run; finds the natively run parts in the graph and runs tract around them |
+//! | `native` | the network parts run on liftfeat's own kernels: the stem (first three stages) and the normal head on SIMD 3x3 convolutions (AVX-512F, AVX2 + FMA, NEON) |
 //! | `postprocess` | calls into `liftfeat-core`: detection, sampling, quantization |
 //! | [`extract`], [`features`] | the pipeline and its output |
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |
@@ -78,6 +79,7 @@ pub mod image;
 pub mod image_view;
 pub mod matcher;
 pub mod model;
+mod native;
 mod postprocess;
 pub mod preprocess;
 pub mod to_view;

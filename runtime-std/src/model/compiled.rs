@@ -30,15 +30,16 @@ use tract_nnef::framework::Nnef;
 use tract_onnx::prelude::{Framework, InferenceModelExt, TypedModel};
 use tract_onnx::WithOnnx;
 
+use super::graph_match;
 use super::integrity::sha256_hex;
 use super::load::{
     check_head_input, check_named_outputs, check_outputs, cut_stem, parse, pin_input, runnable,
     shape_err, typed_checked, unwind_to_error, with_head, Loaded,
 };
-use super::normal_head::{self, NormalHead};
-use super::stem::{self, Stem};
 use super::{ModelConfig, DESCRIPTORS_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
+use crate::native::normal_head::{self, NormalHead};
+use crate::native::stem::{self, Stem};
 
 /// First line of every compiled model.
 pub const MAGIC: &str = "liftfeat compiled model";
@@ -109,7 +110,7 @@ pub(super) fn compile(onnx: &[u8], config: &ModelConfig) -> Result<Vec<u8>> {
     let (proto, model) = parse(onnx)?;
     let model = pin_input(model, config.input)?;
     let found = match config.native_stem {
-        true => stem::find(&proto, &model),
+        true => graph_match::stem::find(&proto, &model),
         false => None,
     };
     let (model, stem_bytes) = match found {
@@ -165,7 +166,7 @@ fn head_graphs(
     model: &tract_onnx::prelude::InferenceModel,
     config: &ModelConfig,
 ) -> Result<Option<(normal_head::HeadWeights, TypedModel, TypedModel)>> {
-    let Some((weights, cut)) = normal_head::find(proto, model) else {
+    let Some((weights, cut)) = graph_match::normal_head::find(proto, model) else {
         return Ok(None);
     };
     let Some(native) = NormalHead::new_or_scalar(Arc::new(weights.clone()), config.input) else {
@@ -173,7 +174,7 @@ fn head_graphs(
     };
     let channels = weights.input_channels();
     let graphs = unwind_to_error("splitting the normal head", || {
-        normal_head::split(model, cut, channels, config.input)
+        graph_match::normal_head::split(model, cut, channels, config.input)
     })?;
     let Some((before, after)) = graphs else {
         return Ok(None);

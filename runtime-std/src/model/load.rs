@@ -15,12 +15,13 @@ use tract_onnx::prelude::{
 use tract_onnx::tract_hir::infer::Factoid;
 use tract_onnx::tract_hir::internal::DimLike;
 
-use super::normal_head::{self, NormalHead};
+use super::graph_match;
 use super::outputs::{OutputIndex, OUTPUT_NAMES};
 use super::proto_check;
-use super::stem::{self, Stem};
 use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
+use crate::native::normal_head::NormalHead;
+use crate::native::stem::Stem;
 
 /// Rank of every input and output tensor (`N x C x H x W`).
 const RANK: usize = 4;
@@ -68,9 +69,9 @@ pub(super) fn shape_err(
 
 /// Parses, checks and optimises `bytes` for the input size in `config`.
 /// With `config.native_stem`, the graph's first stages run natively
-/// when they match ([`stem::find`]) and this CPU has a kernel; with
+/// when they match ([`graph_match::stem::find`]) and this CPU has a kernel; with
 /// `config.native_normals`, so does the normal head
-/// ([`normal_head::find`]), between two tract plans.
+/// ([`graph_match::normal_head::find`]), between two tract plans.
 pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let t0 = Instant::now();
     let (proto, model) = parse(bytes)?;
@@ -135,7 +136,7 @@ fn split_head(
     model: &InferenceModel,
     config: &ModelConfig,
 ) -> Result<Option<(NormalHead, InferenceModel, InferenceModel)>> {
-    let Some((weights, cut)) = normal_head::find(proto, model) else {
+    let Some((weights, cut)) = graph_match::normal_head::find(proto, model) else {
         return Ok(None);
     };
     let channels = weights.input_channels();
@@ -143,7 +144,7 @@ fn split_head(
         return Ok(None);
     };
     let graphs = unwind_to_error("splitting the normal head", || {
-        normal_head::split(model, cut, channels, config.input)
+        graph_match::normal_head::split(model, cut, channels, config.input)
     })?;
     Ok(graphs.map(|(before, after)| (native, before, after)))
 }
@@ -178,7 +179,7 @@ fn split_stem(
     model: InferenceModel,
     config: &ModelConfig,
 ) -> Result<(InferenceModel, Option<Stem>)> {
-    let Some((weights, outlet)) = stem::find(proto, &model) else {
+    let Some((weights, outlet)) = graph_match::stem::find(proto, &model) else {
         return Ok((model, None));
     };
     match Stem::new(Arc::new(weights), config.input) {
@@ -196,7 +197,9 @@ pub(super) fn cut_stem(
     outlet: tract_onnx::prelude::OutletId,
     shape: [usize; 4],
 ) -> Result<InferenceModel> {
-    unwind_to_error("cutting the stem", || stem::cut(model, outlet, shape))
+    unwind_to_error("cutting the stem", || {
+        graph_match::stem::cut(model, outlet, shape)
+    })
 }
 
 /// The checked protobuf of ONNX `bytes` and tract's graph of it.

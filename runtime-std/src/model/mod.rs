@@ -9,14 +9,11 @@
 //! ([`ModelConfig::threads`]).
 
 mod compiled;
-mod conv3x3;
-mod graph_const;
+mod graph_match;
 pub mod integrity;
 mod load;
-mod normal_head;
 mod outputs;
 mod proto_check;
-mod stem;
 mod vector_state;
 
 use std::path::Path;
@@ -31,6 +28,7 @@ use tract_onnx::prelude::tract_linalg::multithread::{current_tract_executor, Exe
 use tract_onnx::prelude::{IntoTValue, TValue, TVec, Tensor, TypedRunnableModel, TypedSimpleState};
 
 use crate::error::{Error, Result};
+use crate::native::{normal_head, stem};
 use outputs::{OutputIndex, OutputStore};
 
 /// Name of the network input in the exported graph.

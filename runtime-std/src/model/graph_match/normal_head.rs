@@ -1,5 +1,5 @@
-//! Finding the normal head in an ONNX graph, reading its weights, and
-//! splitting the graph around it.
+//! Finding the normal head ([`crate::native::normal_head`]) in an ONNX
+//! graph, reading its weights, and splitting the graph around it.
 //!
 //! The head is recognised by its exported form, not by a pattern per
 //! operator: its nodes are those under the `/depth_head/` scope that the
@@ -12,20 +12,21 @@
 use std::collections::{HashMap, HashSet};
 
 use liftfeat_core::view::GridSize;
-use liftfeat_core::{CELL, NORMAL_CHANNELS};
+use liftfeat_core::NORMAL_CHANNELS;
 use sha2::{Digest, Sha256};
 use tract_onnx::pb;
 use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractResult};
 
-use super::super::conv3x3::{Activation, PackedConv, TAPS};
-use super::super::graph_const::{constant, constant_of_any_shape};
-use super::super::NORMALS_NAME;
+use super::graph_const::{constant, constant_of_any_shape};
+use crate::model::NORMALS_NAME;
+use crate::native::conv3x3::{Activation, PackedConv, TAPS};
+use crate::native::normal_head::{input_shape, output_shape, HeadWeights, LAYERS};
 
 /// Scope of the head's nodes in the exported graph.
 const SCOPE: &str = "/depth_head/";
 /// The forms of the head that are run natively, by the SHA-256 of their
 /// [`fingerprint`]. When the exporter changes the head,
-/// `normal_head::tests::the_exported_forms_are_recognised` prints the new
+/// `graph_match::tests::the_exported_forms_are_recognised` prints the new
 /// digest.
 const FORMS: [(&str, Form); 2] = [
     (
@@ -64,28 +65,6 @@ const DC_HALVES: usize = 2;
 const DEPC_CHUNKS: usize = 5;
 /// Every convolution node of the direct form.
 const CONV_NODES: usize = PLAIN_CONVS + DC_HALVES * DC_HALF_CHUNKS + DEPC_CHUNKS;
-
-/// Convolutions of the head, batch norms folded in.
-pub(crate) const LAYERS: usize = 6;
-
-/// Everything the head computes with.
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct HeadWeights {
-    /// upsampleDa, convDepa, upsampleDb, convDepb, upsampleDc, convDepc
-    /// (MODEL.md §3), each followed by the LeakyReLU.
-    pub layers: [PackedConv; LAYERS],
-    /// The LeakyReLU.
-    pub act: Activation,
-    /// Smallest norm the normals are divided by.
-    pub epsilon: f32,
-}
-
-impl HeadWeights {
-    /// Channels of the head's input (the fused 1/8 feature map).
-    pub fn input_channels(&self) -> usize {
-        self.layers[0].inputs
-    }
-}
 
 /// Where the head sits in tract's graph.
 #[derive(Clone, Copy, Debug)]
@@ -417,16 +396,6 @@ fn clip_min(region: &Region<'_>, model: &InferenceModel) -> Option<f32> {
     };
     let min = constant(model, clip.input.get(1)?, &[])?;
     min.first().copied().filter(|m| *m > 0.0)
-}
-
-/// Shape of the head's input for a network input of `input`.
-pub(crate) fn input_shape(channels: usize, input: GridSize) -> [usize; 4] {
-    [1, channels, input.height / CELL, input.width / CELL]
-}
-
-/// Shape of the normals for `input`.
-pub(crate) fn output_shape(input: GridSize) -> [usize; 4] {
-    [1, NORMAL_CHANNELS, input.height, input.width]
 }
 
 /// The graph up to the head's input, and the graph from the head's input

@@ -7,9 +7,10 @@
 //! maps keep a zero border ([`Layout::padded`]), so no padding pass is
 //! needed.
 //!
-//! Kernel families: AVX-512F and AVX2 + FMA on x86-64 (chosen at run
-//! time), NEON on aarch64, and plain Rust ([`scalar`]), the definition the
-//! others are tested against.
+//! Kernel families: AVX-512F and AVX2 + FMA on x86-64 (`x86_64.rs`,
+//! chosen at run time), NEON on aarch64 (`aarch64.rs`), and plain Rust
+//! ([`scalar`]), the definition the others are tested against; [`Isa`]
+//! picks one and dispatches to it.
 #![allow(unsafe_code)]
 
 /// Runs `$body` once for each output channel of a block, with `$b` bound
@@ -32,9 +33,9 @@ pub(crate) mod layout;
 pub(crate) mod scalar;
 
 #[cfg(target_arch = "aarch64")]
-mod neon;
+mod aarch64;
 #[cfg(target_arch = "x86_64")]
-mod x86;
+mod x86_64;
 
 #[cfg(test)]
 pub(crate) mod tests;
@@ -120,11 +121,11 @@ impl Isa {
     pub unsafe fn conv(self, pass: &Pass<'_>, pairs: Range<usize>) {
         match self {
             #[cfg(target_arch = "x86_64")]
-            Self::Avx512 => x86::conv_avx512(pass, pairs),
+            Self::Avx512 => x86_64::conv_avx512(pass, pairs),
             #[cfg(target_arch = "x86_64")]
-            Self::Avx2 => x86::conv_avx2(pass, pairs),
+            Self::Avx2 => x86_64::conv_avx2(pass, pairs),
             #[cfg(target_arch = "aarch64")]
-            Self::Neon => neon::conv_neon(pass, pairs),
+            Self::Neon => aarch64::conv_neon(pass, pairs),
             Self::Scalar => {
                 let src = std::slice::from_raw_parts(pass.src, pass.sl.len());
                 let dst = pass.dst;

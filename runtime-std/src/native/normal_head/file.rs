@@ -6,8 +6,8 @@
 
 use liftfeat_core::NORMAL_CHANNELS;
 
-use super::super::conv3x3::{Activation, PackedConv, TAPS};
-use super::graph::{HeadWeights, LAYERS};
+use super::weights::{HeadWeights, LAYERS};
+use crate::native::conv3x3::{Activation, PackedConv, TAPS};
 
 /// Bytes of one f32 or u32.
 const WORD: usize = 4;

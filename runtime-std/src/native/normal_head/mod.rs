@@ -15,15 +15,15 @@
 //! concatenation costs nothing), and the step's convolution reads it; the
 //! map is made a band of rows at a time on each worker, never whole.
 //!
-//! Used when the graph has the head in a known exported form
-//! ([`graph::find`]) and every map width suits a SIMD kernel of this CPU;
+//! Used when the graph has the head in a known exported form (found by
+//! `crate::model::graph_match::normal_head`) and every map width suits a SIMD kernel of this CPU;
 //! otherwise tract runs it.
 //! Results equal tract's up to the order of the sums.
 #![allow(unsafe_code)]
 
 mod file;
-mod graph;
 mod upsample;
+mod weights;
 
 #[cfg(test)]
 mod tests;
@@ -36,8 +36,8 @@ use rayon::ThreadPool;
 
 use super::conv3x3::{split_rows, Isa, Layout, PackedConv, Pass, BORDER, PAIR};
 pub(crate) use file::{from_bytes, to_bytes};
-pub(crate) use graph::{find, input_shape, output_shape, split, HeadWeights};
 use upsample::upsample;
+pub(crate) use weights::{input_shape, output_shape, HeadWeights, LAYERS};
 
 /// Decoder steps: 1/8 -> 1/4 -> 1/2 -> full resolution.
 const STEPS: usize = 3;

@@ -1,5 +1,5 @@
-//! The native head against a plain whole-map definition, and its
-//! recognition in the default model.
+//! The native head against a plain whole-map definition, and its weights'
+//! bytes.
 #![allow(unsafe_code)]
 
 use std::sync::Arc;
@@ -9,8 +9,8 @@ use liftfeat_core::NORMAL_CHANNELS;
 
 use super::super::conv3x3::tests::{families, noise, pool, random_conv, worst_diff, TOLERANCE};
 use super::super::conv3x3::{scalar, Activation, Layout, PackedConv, PAIR};
-use super::graph::{self, Form, HeadWeights, LAYERS};
 use super::NormalHead;
+use super::{HeadWeights, LAYERS};
 
 /// Input channels of the test heads (the real one has 64).
 const CHANNELS: usize = 16;
@@ -157,78 +157,6 @@ fn sizes_without_a_kernel_or_with_other_channels_are_refused() {
     let mut wrong = (*weights).clone();
     wrong.layers.swap(0, 2);
     assert!(NormalHead::with_isa(Arc::new(wrong), GridSize::new(32, 64), families()[0]).is_none());
-}
-
-/// The default model's ONNX graph.
-fn default_model() -> Vec<u8> {
-    read(DEFAULT_MODEL)
-}
-
-/// The default model, in the direct form.
-const DEFAULT_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/liftfeat.onnx");
-/// The seeded parity fixture, in PyTorch's plain form.
-const SEEDED_MODEL: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../tests/data/parity/seeded/liftfeat_seeded_128x160.onnx"
-);
-
-fn read(path: &str) -> Vec<u8> {
-    std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"))
-}
-
-#[test]
-fn the_exported_forms_are_recognised() {
-    for (path, form) in [(DEFAULT_MODEL, Form::Direct), (SEEDED_MODEL, Form::Plain)] {
-        let (proto, model) = super::super::load::parse(&read(path)).expect("parses");
-        let digest = graph::region_digest(&proto).expect("a head region");
-        assert_eq!(
-            graph::form_of(&digest),
-            Some(form),
-            "{path}: digest {digest}"
-        );
-        let (weights, _) = graph::find(&proto, &model).expect("found");
-        let inputs: Vec<usize> = weights.layers.iter().map(|l| l.inputs).collect();
-        let outputs: Vec<usize> = weights.layers.iter().map(|l| l.outputs).collect();
-        assert_eq!(inputs, [64, 96, 32, 48, 16, 24]);
-        assert_eq!(outputs, [32, 32, 16, 16, 8, 3]);
-        assert_eq!(weights.act, Activation::leaky(SLOPE).expect("slope"));
-        assert_eq!(weights.epsilon, 1e-12);
-    }
-}
-
-#[test]
-fn a_changed_head_is_not_taken_for_the_exported_one() {
-    let (proto, model) = super::super::load::parse(&default_model()).expect("parses");
-    let graph_of = |p: &tract_onnx::pb::ModelProto| p.graph.clone().expect("graph");
-    // A different slope, an upsampling weight, a renamed scope.
-    let mut slope = proto.clone();
-    let mut g = graph_of(&slope);
-    let relu = g
-        .node
-        .iter_mut()
-        .find(|n| n.name == "/depth_head/LeakyRelu_1")
-        .expect("relu");
-    relu.attribute[0].f = 0.2;
-    slope.graph = Some(g);
-    let mut blend = proto.clone();
-    let mut g = graph_of(&blend);
-    let mul = g
-        .node
-        .iter_mut()
-        .find(|n| n.name == "/depth_head/Constant_17")
-        .expect("constant");
-    let t = mul.attribute[0].t.as_mut().expect("tensor");
-    t.raw_data = 0.3f32.to_le_bytes().to_vec();
-    blend.graph = Some(g);
-    let mut scope = proto.clone();
-    let mut g = graph_of(&scope);
-    for n in &mut g.node {
-        n.name = n.name.replace("/depth_head/", "/head/");
-    }
-    scope.graph = Some(g);
-    for (what, p) in [("slope", slope), ("blend", blend), ("scope", scope)] {
-        assert!(graph::find(&p, &model).is_none(), "{what}");
-    }
 }
 
 #[test]

@@ -4,8 +4,8 @@
 //! `outputs x inputs x 3 x 3`) and biases, two or three stages
 //! ([`STAGES`]); the length tells how many.
 
-use super::super::conv3x3::{PackedConv, TAPS};
-use super::graph::{InstanceNorm, StemWeights, REQUIRED_STAGES, STAGES};
+use super::weights::{InstanceNorm, StemWeights, REQUIRED_STAGES, STAGES};
+use crate::native::conv3x3::{PackedConv, TAPS};
 
 /// Bytes of one f32.
 const F32_BYTES: usize = 4;

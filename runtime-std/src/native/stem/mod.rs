@@ -14,14 +14,14 @@
 //! first convolution are never held whole: each is made a band of rows at
 //! a time, just before the second one reads it, so the band stays in cache.
 //!
-//! It is used when the graph starts with exactly that chain
-//! ([`graph::find`]) and the CPU has a kernel (AVX-512F or AVX2 + FMA on
+//! It is used when the graph starts with exactly that chain (found by
+//! `crate::model::graph_match::stem`) and the CPU has a kernel (AVX-512F or AVX2 + FMA on
 //! x86-64, NEON on aarch64); otherwise tract runs the whole graph.
 //! Results equal tract's up to the order of the sums.
 #![allow(unsafe_code)]
 
 mod file;
-mod graph;
+mod weights;
 
 #[cfg(test)]
 mod tests;
@@ -34,8 +34,7 @@ use rayon::ThreadPool;
 
 use super::conv3x3::{Activation, Isa, Layout, PackedConv, Pass, BORDER, PAIR};
 pub(crate) use file::{from_bytes, to_bytes};
-use graph::STAGE_CONVS;
-pub(crate) use graph::{cut, find, StemWeights};
+pub(crate) use weights::{InstanceNorm, StemWeights, REQUIRED_STAGES, STAGES, STAGE_CONVS};
 
 /// Row pairs of a stage's output per band of its first convolution's map.
 const BAND_PAIRS: usize = 4;

@@ -8,8 +8,8 @@ use liftfeat_core::view::GridSize;
 
 use super::super::conv3x3::tests::{families, noise, pool, random_conv, worst_diff, TOLERANCE};
 use super::super::conv3x3::{scalar, Activation, Isa, Layout, PAIR};
-use super::graph::{InstanceNorm, StemWeights, STAGES};
 use super::{file, Stem};
+use super::{InstanceNorm, StemWeights, STAGES};
 
 /// A stem of `stages` stages with random weights.
 fn random_weights(stages: usize, seed: &mut u32) -> StemWeights {
@@ -138,45 +138,4 @@ fn weights_survive_their_bytes() {
         assert_eq!(file::from_bytes(&bytes[1..]), None);
     }
     assert_eq!(file::from_bytes(&[]), None);
-}
-
-/// The seeded parity fixture's graph and tract's model of it.
-fn seeded() -> (
-    tract_onnx::pb::ModelProto,
-    tract_onnx::prelude::InferenceModel,
-) {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tests/data/parity/seeded/liftfeat_seeded_128x160.onnx"
-    );
-    let bytes = std::fs::read(path).expect("the seeded fixture");
-    super::super::load::parse(&bytes).expect("parses")
-}
-
-/// `proto` with `tensor` added as a graph output.
-fn with_output(proto: &tract_onnx::pb::ModelProto, tensor: &str) -> tract_onnx::pb::ModelProto {
-    let mut out = proto.clone();
-    let graph = out.graph.as_mut().expect("graph");
-    graph.output.push(tract_onnx::pb::ValueInfoProto {
-        name: tensor.into(),
-        ..Default::default()
-    });
-    out
-}
-
-#[test]
-fn the_third_stage_is_taken_where_nothing_else_reads_into_it() {
-    let (proto, model) = seeded();
-    let stages = |p: &tract_onnx::pb::ModelProto| super::find(p, &model).map(|(w, _)| w.stages());
-    assert_eq!(stages(&proto), Some(3));
-    // conv3a's ReLU, or the third stage's output, read as a graph output:
-    // the stem stops after two stages.
-    for tensor in ["/Relu_4_output_0", "/MaxPool_2_output_0"] {
-        assert_eq!(stages(&with_output(&proto, tensor)), Some(2), "{tensor}");
-    }
-    // The second stage's output read elsewhere: no stem at all.
-    assert_eq!(stages(&with_output(&proto, "/MaxPool_1_output_0")), None);
-    let (weights, _) = super::find(&proto, &model).expect("stem");
-    let shape = weights.output_shape(GridSize::new(128, 160));
-    assert_eq!(shape, [1, 64, 16, 20]);
 }

@@ -1,0 +1,8 @@
+//! Finding the natively run parts of an ONNX graph ([`crate::native`]), reading their weights, and cutting tract's graph around them.
+
+pub(crate) mod graph_const;
+pub(crate) mod normal_head;
+pub(crate) mod stem;
+
+#[cfg(test)]
+mod tests;
