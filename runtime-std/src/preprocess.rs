@@ -58,7 +58,7 @@ impl Placement {
 /// made for it (`ModelConfig::for_image`).
 ///
 /// Small images give few keypoints; running them larger helps (the CLI's
-/// `--min-side`, measured in runtime-std/models/MODEL.md, "Session 25"):
+/// `--min-side`, measured in runtime-std/models/MODEL.md, "Evaluation"):
 ///
 /// ```no_run
 /// use liftfeat::{scaled_to_longest_side, ExtractConfig, Extractor, Image, Model, ModelConfig, ResizeMode};

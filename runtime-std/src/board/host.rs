@@ -4,7 +4,7 @@
 //! One rule so far: on AMD Zen 4 (vendor `AuthenticAMD`, family 25, with
 //! AVX-512), which executes each 512-bit instruction on 256-bit units,
 //! tract's AVX2/FMA matrix kernels ran the network 7-12 % faster than its
-//! AVX-512 ones (`TRACT_CPU_ISA=-avx512f`; BENCHMARKS.md, session 17). Our
+//! AVX-512 ones (`TRACT_CPU_ISA=-avx512f`; BENCHMARKS.md, "AMD EPYC Zen 4"). Our
 //! own int8 matching still uses AVX-512 VNNI: the setting only edits the
 //! feature set tract sees.
 

@@ -8,7 +8,8 @@
 //! neighbours gives the sub-pixel position. The homography is then
 //! estimated again from the points that aligned. Matches that are right to
 //! a few pixels become sub-pixel ones: the detector's pixel error stops
-//! limiting the homography (runtime-std/models/MODEL.md, "Session 19").
+//! limiting the homography (GEOMETRY.md beside this file, "Guided patch
+//! alignment for homographies").
 
 use nalgebra::Matrix3;
 

@@ -1,7 +1,7 @@
 //! Compiled models: the graph for one input size, already typed and
 //! decluttered by tract and stored as NNEF, so that loading it is reading
-//! plus tract's code generation only (faster than ONNX; BENCHMARKS.md,
-//! "Compiled models" of session 18).
+//! plus tract's code generation only (faster than ONNX where tract types
+//! the whole graph; BENCHMARKS.md, "Compiled models").
 //!
 //! File layout: the line [`MAGIC`], then `key value` lines (the format
 //! version, the liftfeat and tract versions that wrote it, the input height

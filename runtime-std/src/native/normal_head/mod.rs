@@ -8,8 +8,8 @@
 //! Its six convolutions have 3-32 output channels over maps of up to full
 //! resolution, which tract's matrix tiles run mostly empty; with its
 //! upsampling, concatenations and paddings the head took about 45 % of the
-//! network's time in tract once the stem was native (BENCHMARKS.md,
-//! "Issue #8: the native normal head"). Here each step upsamples into the
+//! network's time in tract once the stem was native (BENCHMARKS.md: the
+//! network with the native stem only, and with the head as well). Here each step upsamples into the
 //! first channels of a map with a zero border, the step's upsample
 //! convolution writes the next channels of the same map (so the
 //! concatenation costs nothing), and the step's convolution reads it; the

@@ -7,10 +7,10 @@
 //! The first four convolutions have only 24 output channels, at full and
 //! half resolution: the matrix-product form tract gives them keeps its wide
 //! row tiles mostly empty, and they took about a third of the network's
-//! time (BENCHMARKS.md, "Native stem"). Here a tile holds two rows by six
-//! channels by 8-32 columns in registers over every input channel and tap,
-//! the ReLU and the pooling are applied in the same pass, and no padding
-//! pass is needed: the maps keep a zero border. The maps of each stage's
+//! time in tract (BENCHMARKS.md, `--tract-only`). Here a tile holds two
+//! rows by six channels by 8-32 columns in registers over every input
+//! channel and tap, the ReLU and the pooling are applied in the same pass,
+//! and no padding pass is needed: the maps keep a zero border. The maps of each stage's
 //! first convolution are never held whole: each is made a band of rows at
 //! a time, just before the second one reads it, so the band stays in cache.
 //!
