@@ -40,7 +40,7 @@
 //! - one [`Extractor`] per thread with a model from [`Model::fork`] (shares
 //!   the optimised network read-only through an `Arc`; no re-loading);
 //! - one [`Extractor`] per thread with its own [`Model::from_bytes`] /
-//!   [`Model::embedded`] (independent copies; costs a load per thread).
+//!   `Model::embedded` (independent copies; costs a load per thread).
 //!
 //! Sharing one [`Extractor`] or [`Model`] between threads needs a lock
 //! (`Mutex<Extractor>`): frames then run one after another. A [`Matcher`]

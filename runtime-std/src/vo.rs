@@ -10,7 +10,7 @@
 //! marked as not estimated.
 //!
 //! With [`FrameToFrame::with_alignment`] each step's matches are aligned to
-//! sub-pixel first ([`geometry::align_matches`]) and only those that align
+//! sub-pixel first ([`geometry::align_matches()`]) and only those that align
 //! enter the essential matrix: on the rendered corridor that lowers the
 //! rotation error per step about threefold (GEOMETRY.md). It keeps the
 //! previous frame in gray (8 bytes per pixel).

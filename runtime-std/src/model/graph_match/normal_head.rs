@@ -6,7 +6,7 @@
 //! exporter gives them, and a digest of everything they compute with
 //! except the convolution weights (operators, attributes, wiring, every
 //! other constant; [`fingerprint`]) must equal the digest of the form that
-//! `tools/liftfeat/export.py` writes ([`EXPORTED_FORM`]). Any other form,
+//! `tools/liftfeat/export.py` writes ([`FORMS`]). Any other form,
 //! an int8 graph for one, is left to tract.
 
 use std::collections::{HashMap, HashSet};
