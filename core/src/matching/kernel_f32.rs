@@ -1,15 +1,15 @@
-//! f32 dot products, written so that LLVM vectorises them.
+//! The portable f32 kernel: dot products and a register tile written so
+//! that LLVM vectorises them.
 
-use super::sweep::Kernel;
-use super::tiled::{self, RowWords, MAX_COL_TILE, PANEL_GROUPS};
-use super::workspace::Split;
+use super::kernel::{Kernel, RowWords, MAX_COL_TILE, PANEL_GROUPS};
 
 /// Rows per register tile of the tiled sweep.
-const ROW_TILE: usize = 4;
+pub(crate) const ROW_TILE: usize = 4;
 /// Columns per register tile: two vectors of 8 lanes with AVX (also with
 /// AVX-512: `4 x 32` measured 4x slower there, spilled), 4 x 4 lanes on NEON
 /// (32 registers), 2 x 4 on x86 without AVX (16 registers).
-const COL_TILE: usize = if cfg!(target_arch = "x86_64") && !cfg!(target_feature = "avx") {
+pub(crate) const COL_TILE: usize = if cfg!(target_arch = "x86_64") && !cfg!(target_feature = "avx")
+{
     8
 } else {
     16
@@ -98,14 +98,6 @@ impl Kernel for F32 {
             }
         }
         acc
-    }
-
-    fn sweep_tiled(a: &[f32], b: &[f32], dim: usize, ws: &mut Split<'_>) {
-        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
-        if super::avx_f32_x86::try_sweep(a, b, dim, ws) {
-            return;
-        }
-        tiled::sweep::<Self, ROW_TILE, COL_TILE>(a, b, dim, ws);
     }
 
     #[inline(always)]

@@ -1,29 +1,26 @@
-//! int8 dot products with exact `i32` accumulation, written so that LLVM
-//! turns them into widening multiply-adds (`pmaddwd` on x86, `smull`/`saddw`
-//! on NEON, `sdot` on aarch64 with `+dotprod`; checked in the assembly).
+//! The portable int8 kernel: dot products with exact `i32` accumulation,
+//! written so that LLVM turns them into widening multiply-adds (`pmaddwd` on
+//! x86, `smull`/`saddw` on NEON), and the portable register tile.
+//!
+//! Every architecture kernel computes the same scores; this one is the
+//! reference they fall back on.
 
-use super::sweep::Kernel;
-use super::tiled::{self, RowWords, MAX_COL_TILE, PANEL_GROUPS};
-use super::workspace::Split;
+use super::kernel::{Kernel, RowWords, PANEL_GROUPS};
 use crate::quant::QUANT_SCALE;
 
 /// Largest product of two int8 values in magnitude (`-128 * -128`).
 const MAX_PRODUCT: usize = 128 * 128;
 /// Largest descriptor dimension whose dot products cannot overflow `i32`.
 pub const MAX_I8_DIM: usize = i32::MAX as usize / MAX_PRODUCT;
-/// Rows per register tile of the tiled sweep.
-#[cfg(target_arch = "x86_64")]
-const ROW_TILE: usize = super::madd_x86::ROW_TILE;
-/// Columns per register tile of the tiled sweep.
-#[cfg(target_arch = "x86_64")]
-const COL_TILE: usize = super::madd_x86::COL_TILE;
-/// Rows per register tile of the tiled sweep.
+/// Rows per register tile of the portable tiled sweep (x86-64 uses the
+/// `pmaddwd` tiles instead).
 #[cfg(not(target_arch = "x86_64"))]
-const ROW_TILE: usize = 4;
-/// Columns per register tile of the tiled sweep (4 x 4 lanes on NEON).
+pub(crate) const ROW_TILE: usize = 4;
+/// Columns per register tile of the portable tiled sweep (4 x 4 lanes on NEON).
 #[cfg(not(target_arch = "x86_64"))]
-const COL_TILE: usize = 16;
-const _: () = assert!(COL_TILE <= MAX_COL_TILE);
+pub(crate) const COL_TILE: usize = 16;
+#[cfg(not(target_arch = "x86_64"))]
+const _: () = assert!(COL_TILE <= super::kernel::MAX_COL_TILE);
 
 /// Two components as the low and high `i16` halves of a word.
 #[inline(always)]
@@ -103,17 +100,13 @@ impl Kernel for I8 {
     }
 
     /// Per row and pair of components, one `i16 x i16` pair multiply-add
-    /// of `C` lanes (`pmaddwd` on x86-64, see [`super::madd_x86`]).
+    /// of `C` lanes.
     #[inline(always)]
     fn tile<const R: usize, const C: usize>(
         a: &[RowWords; R],
         groups: usize,
         panel: &[u32],
     ) -> [[i32; C]; R] {
-        #[cfg(target_arch = "x86_64")]
-        if let Some(s) = super::madd_x86::tile::<R, C>(a, groups, panel) {
-            return s;
-        }
         let mut acc = [[0i32; C]; R];
         for (k, bk) in (0..PANEL_GROUPS).zip(panel.chunks_exact(C)).take(groups) {
             let Ok(bk) = <&[u32; C]>::try_from(bk) else {
@@ -130,26 +123,6 @@ impl Kernel for I8 {
         acc
     }
 
-    /// AVX-512 VNNI where the CPU has it (see [`super::vnni_x86`]), then
-    /// AVX2 with 16-bit sums where the norms allow (see
-    /// [`super::maddubs_x86`]), then AVX2 where the build targets less (see
-    /// [`super::avx2_x86`]), otherwise this kernel's own tile.
-    fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
-        #[cfg(target_arch = "x86_64")]
-        if super::vnni_x86::try_sweep(a, b, dim, ws) {
-            return;
-        }
-        #[cfg(target_arch = "x86_64")]
-        if super::maddubs_x86::try_sweep(a, b, dim, ws) {
-            return;
-        }
-        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-        if super::avx2_x86::try_sweep(a, b, dim, ws) {
-            return;
-        }
-        tiled::sweep::<Self, ROW_TILE, COL_TILE>(a, b, dim, ws);
-    }
-
     #[inline(always)]
     fn dot(a: &[i8], b: &[i8]) -> i32 {
         let mut acc = [0i32; LANES];
@@ -160,21 +133,10 @@ impl Kernel for I8 {
     }
 }
 
-/// Fixed-length dot product, aarch64 with the dot-product extension: one
-/// accumulator, which LLVM turns into `sdot` (4 instructions for 64 pairs).
-#[cfg(all(target_arch = "aarch64", target_feature = "dotprod"))]
-#[inline(always)]
-fn dot_fixed<const D: usize>(a: &[i8; D], b: &[i8; D]) -> i32 {
-    a.iter()
-        .zip(b)
-        .map(|(&x, &y)| i32::from(x) * i32::from(y))
-        .sum()
-}
-
-/// Fixed-length dot product elsewhere: `LANES` partial sums, which LLVM turns
-/// into widening multiply-adds (`pmaddwd` on x86, `smull`/`saddw` on NEON);
-/// measured faster on x86 than the single-accumulator form.
-#[cfg(not(all(target_arch = "aarch64", target_feature = "dotprod")))]
+/// Fixed-length dot product: `LANES` partial sums, which LLVM turns into
+/// widening multiply-adds (`pmaddwd` on x86, `smull`/`saddw` on NEON);
+/// measured faster on x86 than the single-accumulator form (the aarch64
+/// `+dotprod` kernel uses that one, for `sdot`).
 #[inline(always)]
 fn dot_fixed<const D: usize>(a: &[i8; D], b: &[i8; D]) -> i32 {
     let mut acc = [0i32; LANES];

@@ -11,51 +11,48 @@
 //! [`MatchPart`] and [`collect_parts`] split the rows of `a` into ranges
 //! that can be swept on separate threads, with the same result.
 //!
+//! The kernel is chosen per call from the CPU, up to the
+//! cap [`set_max_isa`] (see `dispatch.rs`); every kernel gives bit-identical results.
+//!
+//! Folders: `x86/` and `aarch64/` hold the architecture kernels; everything
+//! else here is the portable, generic layer (module graph in MATCHING.md).
+//!
 //! Matches come out ordered by `i` ascending. There are at most
 //! `min(N, M)` of them (each `i` and each `j` is used at most once), so an
 //! `out` of that length always suffices.
 
-#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-mod avx2_x86;
-#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
-mod avx_f32_x86;
-#[cfg(target_arch = "x86_64")]
-mod cols_x86;
+#[cfg(target_arch = "aarch64")]
+mod aarch64;
 mod config;
+mod dispatch;
+mod isa;
+mod kernel;
 mod kernel_f32;
 mod kernel_i8;
-#[cfg(target_arch = "x86_64")]
-mod lanes_x86;
-#[cfg(target_arch = "x86_64")]
-mod madd_x86;
-#[cfg(target_arch = "x86_64")]
-mod maddubs_x86;
+mod output;
 mod parts;
+mod shape;
 mod sweep;
 mod tiled;
-#[cfg(target_arch = "x86_64")]
-mod vnni_x86;
 mod workspace;
+#[cfg(target_arch = "x86_64")]
+mod x86;
 
 pub use config::{MatchConfig, MIN_COSSIM_OFF, RATIO_OFF};
+pub use dispatch::{active_isa_f32, active_isa_i8, host_supports};
+pub use isa::{max_isa, set_max_isa, Isa, ParseIsaError};
 pub use kernel_i8::MAX_I8_DIM;
+pub use output::Match;
 pub use parts::{collect_parts, MatchPart};
 pub use workspace::{MatchWorkspace, WORDS_PER_COL, WORDS_PER_ROW};
 
-use crate::error::{CapacityError, Error, ShapeError};
-use sweep::{Kernel, NO_MATCH};
+use crate::error::{CapacityError, Error};
+use output::{emit, finish, RowBests};
+use shape::{check_i8_dim, counts};
 
-/// One mutual nearest neighbour pair.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Match {
-    /// Index into the first descriptor set `a`.
-    pub i: u32,
-    /// Index into the second descriptor set `b`.
-    pub j: u32,
-    /// Cosine similarity (for int8: `dot / 127^2`).
-    pub similarity: f32,
-}
+use kernel::Kernel;
+use kernel_f32::F32;
+use kernel_i8::I8;
 
 /// Matches f32 descriptors: `a` holds `N x dim` values and `b` holds
 /// `M x dim`, row-major. Writes the mutual nearest neighbours that pass `cfg`
@@ -89,7 +86,7 @@ pub fn match_f32(
     ws: &mut MatchWorkspace<'_>,
     out: &mut [Match],
 ) -> Result<usize, Error> {
-    run::<kernel_f32::F32>(a, b, dim, cfg, ws, out)
+    run::<F32>(a, b, dim, cfg, ws, out, dispatch::sweep_f32)
 }
 
 /// Matches int8 descriptors (see [`crate::quant`]): like [`match_f32`] with
@@ -107,60 +104,10 @@ pub fn match_i8(
     out: &mut [Match],
 ) -> Result<usize, Error> {
     check_i8_dim(dim)?;
-    run::<kernel_i8::I8>(a, b, dim, cfg, ws, out)
+    run::<I8>(a, b, dim, cfg, ws, out, dispatch::sweep_i8)
 }
 
-/// Refuses int8 dimensions whose `i32` dot products could overflow.
-fn check_i8_dim(dim: usize) -> Result<(), Error> {
-    if dim > MAX_I8_DIM {
-        return Err(ShapeError {
-            what: "int8 descriptor dimension (maximum)",
-            expected: MAX_I8_DIM,
-            actual: dim,
-        }
-        .into());
-    }
-    Ok(())
-}
-
-/// Numbers of descriptors in `a` and `b` (lengths in elements), checked.
-fn counts(a_len: usize, b_len: usize, dim: usize) -> Result<(usize, usize), Error> {
-    if dim == 0 {
-        return Err(ShapeError {
-            what: "descriptor dimension",
-            expected: 1,
-            actual: 0,
-        }
-        .into());
-    }
-    Ok((
-        count("descriptors a (multiple of dim)", a_len, dim)?,
-        count("descriptors b (multiple of dim)", b_len, dim)?,
-    ))
-}
-
-/// Number of descriptors in `data`, checked.
-fn count(what: &'static str, len: usize, dim: usize) -> Result<usize, Error> {
-    let n = len / dim;
-    if n * dim != len {
-        return Err(ShapeError {
-            what,
-            expected: n.saturating_add(1) * dim,
-            actual: len,
-        }
-        .into());
-    }
-    if u32::try_from(n).map_or(true, |v| v == NO_MATCH) {
-        return Err(ShapeError {
-            what,
-            expected: NO_MATCH as usize,
-            actual: n,
-        }
-        .into());
-    }
-    Ok(n)
-}
-
+/// Checks, sweeps with `sweep` (a `dispatch` entry) and emits.
 fn run<K: Kernel>(
     a: &[K::Elem],
     b: &[K::Elem],
@@ -168,6 +115,7 @@ fn run<K: Kernel>(
     cfg: &MatchConfig,
     ws: &mut MatchWorkspace<'_>,
     out: &mut [Match],
+    sweep: dispatch::SweepFn<K::Elem>,
 ) -> Result<usize, Error> {
     cfg.validate()?;
     let (n, m) = counts(a.len(), b.len(), dim)?;
@@ -183,95 +131,8 @@ fn run<K: Kernel>(
         return Ok(0);
     }
     let mut s = ws.split(n, m);
-    sweep::sweep::<K>(a, b, dim, &mut s);
+    sweep(a, b, dim, &mut s);
     let mut found = 0;
     emit::<K>(&RowBests::of(&s, 0), s.col_idx, cfg, out, &mut found);
     finish(found, out)
-}
-
-/// The per-row results of a sweep over rows `row0..row0 + best.len()`.
-struct RowBests<'s> {
-    best: &'s [u32],
-    idx: &'s [u32],
-    second: &'s [u32],
-    row0: usize,
-}
-
-impl<'s> RowBests<'s> {
-    /// The rows of `s`, the first being row `row0` of `a`.
-    fn of(s: &'s workspace::Split<'_>, row0: usize) -> Self {
-        Self {
-            best: s.row_best,
-            idx: s.row_idx,
-            second: s.row_second,
-            row0,
-        }
-    }
-}
-
-/// Writes the mutual pairs of `rows` that pass the filters to `out` from
-/// slot `found` on, counting past the end of `out`. `col_idx` holds each
-/// column's best row (an index into all of `a`).
-fn emit<K: Kernel>(
-    rows: &RowBests<'_>,
-    col_idx: &[u32],
-    cfg: &MatchConfig,
-    out: &mut [Match],
-    found: &mut usize,
-) {
-    let unit = K::UNIT;
-    let floor = cfg.min_cossim * unit;
-    let ratio_sq = cfg.ratio * cfg.ratio;
-    for (r, (&j, (&best, &second))) in rows
-        .idx
-        .iter()
-        .zip(rows.best.iter().zip(rows.second.iter()))
-        .enumerate()
-    {
-        let i = rows.row0 + r;
-        let Some(&back) = col_idx.get(j as usize) else {
-            continue;
-        };
-        if back as usize != i {
-            continue;
-        }
-        let best = K::score_f32(K::from_word(best));
-        if cfg.min_cossim_on() && !strictly_less(floor, best) {
-            continue;
-        }
-        if cfg.ratio_on() {
-            let second = K::from_word(second);
-            if second != K::WORST
-                && !strictly_less(unit - best, ratio_sq * (unit - K::score_f32(second)))
-            {
-                continue;
-            }
-        }
-        if let Some(slot) = out.get_mut(*found) {
-            *slot = Match {
-                i: i as u32,
-                j,
-                similarity: best / unit,
-            };
-        }
-        *found += 1;
-    }
-}
-
-/// `found` matches, or the capacity error if `out` could not hold them.
-fn finish(found: usize, out: &[Match]) -> Result<usize, Error> {
-    if found > out.len() {
-        return Err(CapacityError {
-            what: "matches",
-            needed: found,
-            capacity: out.len(),
-        }
-        .into());
-    }
-    Ok(found)
-}
-
-/// `a < b`, false when either is NaN.
-fn strictly_less(a: f32, b: f32) -> bool {
-    matches!(a.partial_cmp(&b), Some(core::cmp::Ordering::Less))
 }

@@ -5,10 +5,14 @@
 //! are merged in row order, a later part replacing only with a strictly
 //! greater score, so ties keep the lowest `i` as in one sweep.
 
+use super::config::MatchConfig;
+use super::dispatch;
+use super::kernel::{Kernel, NO_MATCH};
 use super::kernel_f32::F32;
 use super::kernel_i8::I8;
-use super::sweep::{self, Kernel, NO_MATCH};
-use super::{check_i8_dim, counts, emit, finish, Match, MatchConfig, MatchWorkspace, RowBests};
+use super::output::{emit, finish, Match, RowBests};
+use super::shape::{check_i8_dim, counts};
+use super::workspace::MatchWorkspace;
 use crate::error::{CapacityError, ConfigError, Error, ShapeError};
 
 /// The element type a part was swept with.
@@ -72,7 +76,7 @@ impl<'w> MatchPart<'w> {
     /// # Errors
     /// As [`super::match_f32`], for the shapes and the workspace.
     pub fn sweep_f32(&mut self, a_rows: &[f32], b: &[f32], dim: usize) -> Result<(), Error> {
-        self.sweep::<F32>(Elem::F32, a_rows, b, dim)
+        self.sweep::<F32>(Elem::F32, a_rows, b, dim, dispatch::sweep_f32)
     }
 
     /// Sweeps int8 rows `a_rows` against all of `b`.
@@ -81,7 +85,7 @@ impl<'w> MatchPart<'w> {
     /// As [`super::match_i8`], for the shapes and the workspace.
     pub fn sweep_i8(&mut self, a_rows: &[i8], b: &[i8], dim: usize) -> Result<(), Error> {
         check_i8_dim(dim)?;
-        self.sweep::<I8>(Elem::I8, a_rows, b, dim)
+        self.sweep::<I8>(Elem::I8, a_rows, b, dim, dispatch::sweep_i8)
     }
 
     fn sweep<K: Kernel>(
@@ -90,6 +94,7 @@ impl<'w> MatchPart<'w> {
         a: &[K::Elem],
         b: &[K::Elem],
         dim: usize,
+        sweep: dispatch::SweepFn<K::Elem>,
     ) -> Result<(), Error> {
         self.swept = None;
         let (rows, cols) = counts(a.len(), b.len(), dim)?;
@@ -102,7 +107,7 @@ impl<'w> MatchPart<'w> {
             .into());
         }
         if rows > 0 && cols > 0 {
-            sweep::sweep::<K>(a, b, dim, &mut self.ws.split(rows, cols));
+            sweep(a, b, dim, &mut self.ws.split(rows, cols));
         }
         self.swept = Some(Swept {
             elem,

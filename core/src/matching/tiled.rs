@@ -10,16 +10,12 @@
 //! `i`, and only a strictly greater score replaces a best, so ties keep the
 //! lowest index.
 
-use super::sweep::{Kernel, RowBest};
+use super::kernel::{offer_cols, Kernel, RowBest, MAX_COL_TILE, PANEL_GROUPS};
 use super::workspace::Split;
 
-/// Most word groups per column (f32: `dim <= 64`, int8: `dim <= 128`).
-pub(crate) const PANEL_GROUPS: usize = 64;
-/// Most columns per panel any kernel uses.
-pub(crate) const MAX_COL_TILE: usize = 32;
 /// Largest panels (`PANEL_GROUPS x MAX_COL_TILE` words) per stack block:
 /// 32 KiB on x86-64, where fewer, wider blocks repack the rows of `a` less
-/// often (BENCHMARKS.md, session 17: int8 and f32 sweeps 10-30 % faster),
+/// often (BENCHMARKS.md: int8 and f32 sweeps 10-30 % faster),
 /// 8 KiB elsewhere, for microcontroller stacks.
 #[cfg(target_arch = "x86_64")]
 const BLOCK_PANELS: usize = 4;
@@ -29,9 +25,6 @@ const BLOCK_PANELS: usize = 1;
 /// Words in the stack block of panels: at least one panel of
 /// `PANEL_GROUPS x MAX_COL_TILE`.
 const BLOCK_WORDS: usize = BLOCK_PANELS * PANEL_GROUPS * MAX_COL_TILE;
-
-/// One packed row of `a`.
-pub(crate) type RowWords = [u32; PANEL_GROUPS];
 
 /// Word groups per column for `dim` components (data and extra words).
 fn groups<K: Kernel>(dim: usize) -> usize {
@@ -178,29 +171,5 @@ fn rows<K: Kernel, const R: usize, const C: usize>(
         ws.row_best[i0 + r] = K::to_word(row.best);
         ws.row_second[i0 + r] = K::to_word(row.second);
         ws.row_idx[i0 + r] = row.idx;
-    }
-}
-
-/// Offers rows `i0..i0 + R` of a tile, in that order, to the bests of its
-/// `C` columns: the portable [`Kernel::offer_tile_cols`].
-#[inline(always)]
-pub(crate) fn offer_rows<K: Kernel, const R: usize, const C: usize>(
-    s: &[[K::Score; C]; R],
-    best: &mut [u32; C],
-    idx: &mut [u32; C],
-    i0: usize,
-) {
-    for (r, srow) in s.iter().enumerate() {
-        offer_cols::<K>(srow, best, idx, i0 + r);
-    }
-}
-
-/// Offers row `i`'s scores to the column bests (branch-free, so it vectorises).
-#[inline(always)]
-pub(crate) fn offer_cols<K: Kernel>(s: &[K::Score], best: &mut [u32], idx: &mut [u32], i: usize) {
-    for ((&v, b), x) in s.iter().zip(best.iter_mut()).zip(idx.iter_mut()) {
-        let better = v > K::from_word(*b);
-        *b = if better { K::to_word(v) } else { *b };
-        *x = if better { i as u32 } else { *x };
     }
 }

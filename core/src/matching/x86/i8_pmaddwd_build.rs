@@ -1,5 +1,6 @@
-//! The int8 register tile on x86-64 with `pmaddwd` (SSE2, AVX2 or
-//! AVX-512BW, whichever the target enables; AVX-512 VNNI fuses the add).
+//! The int8 register tile on x86-64 with `pmaddwd` for the instruction set
+//! the build itself enables (SSE2, AVX2 or AVX-512BW): the x86-64 kernel of
+//! [`crate::matching::Isa::Scalar`], with no run-time probe.
 //!
 //! Every panel word holds two components of one column as `i16` halves, and
 //! every packed row word two components of one row, so one `pmaddwd` of a
@@ -9,8 +10,11 @@
 //! here; each wrapper states why it is sound.
 #![allow(unsafe_code)]
 
-use super::lanes_x86::{self, Lanes};
-use super::tiled::RowWords;
+use super::lanes::{self, Lanes};
+use crate::matching::kernel::{self, Kernel, RowWords, MAX_COL_TILE};
+use crate::matching::kernel_i8::I8;
+use crate::matching::tiled;
+use crate::matching::workspace::Split;
 
 /// The `isa` module for one instruction set: its vector type, tile shape
 /// and [`Lanes`] impl. Only instantiated under a `cfg` that makes the build
@@ -23,7 +27,7 @@ macro_rules! isa {
         mod isa {
             use core::arch::x86_64::{$add, $load, $madd, $splat, $store, $vec, $zero};
 
-            use super::super::lanes_x86::Lanes;
+            use super::super::lanes::Lanes;
 
             /// Lanes per vector.
             const W: usize = $w;
@@ -106,22 +110,36 @@ isa!(
 );
 
 /// Rows per register tile.
-pub(super) const ROW_TILE: usize = isa::ROWS;
+const ROW_TILE: usize = isa::ROWS;
 /// Columns per register tile.
-pub(super) const COL_TILE: usize = isa::NV * <isa::V as Lanes>::W;
+const COL_TILE: usize = isa::NV * <isa::V as Lanes>::W;
+const _: () = assert!(COL_TILE <= MAX_COL_TILE);
 
-/// Scores of `R` packed rows against a panel of `C == COL_TILE` columns;
-/// `None` for any other `C`.
-#[inline(always)]
-pub(super) fn tile<const R: usize, const C: usize>(
-    a: &[RowWords; R],
-    groups: usize,
-    panel: &[u32],
-) -> Option<[[i32; C]; R]> {
-    if C != COL_TILE {
-        return None;
+/// The tiled int8 sweep with this tile; sound on every x86-64 CPU the build
+/// runs on (it uses only the build's own instruction set).
+pub(crate) fn sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
+    tiled::sweep::<Madd, ROW_TILE, COL_TILE>(a, b, dim, ws);
+}
+
+/// [`I8`] with the `pmaddwd` tile.
+struct Madd;
+
+impl Kernel for Madd {
+    kernel::scores_of!(I8);
+    kernel::dots_of!(I8);
+    kernel::packing_of!(I8);
+
+    /// One `pmaddwd` + `paddd` per row, panel vector and word group; any
+    /// other tile shape goes to [`I8`]'s portable tile.
+    #[inline(always)]
+    fn tile<const R: usize, const C: usize>(
+        a: &[RowWords; R],
+        groups: usize,
+        panel: &[u32],
+    ) -> [[i32; C]; R] {
+        if C != COL_TILE {
+            return I8::tile::<R, C>(a, groups, panel);
+        }
+        lanes::tile::<isa::V, { isa::NV }, R, C>(a, groups, panel, None)
     }
-    Some(lanes_x86::tile::<isa::V, { isa::NV }, R, C>(
-        a, groups, panel, None,
-    ))
 }

@@ -3,7 +3,7 @@
 //!
 //! `vpmaddubsw` multiplies unsigned by signed bytes and adds adjacent pairs
 //! into `i16` lanes: 32 multiply-adds per instruction, twice `vpmaddwd`'s 16
-//! (see [`super::avx2_x86`]), and the bytes need no widening. A signed row
+//! (see [`super::i8_avx2_pmaddwd`]), and the bytes need no widening. A signed row
 //! byte `x` enters as `|x|`, the panel byte `y` as `sign(x) * y`
 //! (`vpabsb`, `vpsignb`), so each product is exactly `x * y`.
 //!
@@ -26,12 +26,14 @@ use core::arch::x86_64::{
     _mm256_slli_epi32, _mm256_srai_epi32, _mm256_storeu_si256,
 };
 
-use super::cols_x86;
-use super::kernel_i8::I8;
-use super::lanes_x86::{self, Lanes, Ymm};
-use super::sweep::{self, Kernel};
-use super::tiled::{self, RowWords, MAX_COL_TILE, PANEL_GROUPS};
-use super::workspace::Split;
+use super::cols;
+use super::detect;
+use super::lanes::{self, Lanes, Ymm};
+use crate::matching::kernel::{self, Kernel};
+use crate::matching::kernel::{RowWords, MAX_COL_TILE, PANEL_GROUPS};
+use crate::matching::kernel_i8::I8;
+use crate::matching::tiled;
+use crate::matching::workspace::Split;
 
 /// Components (bytes) per 32-bit word.
 const BYTES: usize = 4;
@@ -51,17 +53,9 @@ const UNFLIPPABLE: i8 = i8::MIN;
 /// Largest product of the squared norms that keeps every lane in `i16`.
 const MAX_NORM_PRODUCT_SQ: u64 = (i16::MAX as u64) * (i16::MAX as u64);
 
-/// Whether this CPU runs [`sweep`]: AVX2, detected once by `std` (cached by
-/// its CPUID probe), or enabled at compile time.
+/// Whether this CPU runs [`sweep`]: AVX2 (see [`detect::avx2`]).
 fn available() -> bool {
-    #[cfg(feature = "std")]
-    {
-        std::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        cfg!(target_feature = "avx2")
-    }
+    detect::avx2()
 }
 
 /// Largest squared norm of the `dim`-long rows of `x`, and whether any
@@ -82,7 +76,7 @@ fn max_norm_sq(x: &[i8], dim: usize) -> (u64, bool) {
 
 /// Whether every partial dot product of `a` (rows) and `b` (columns) fits
 /// `i16` and `b` can be sign-flipped bytewise (see the module docs).
-pub(super) fn within_i16(a: &[i8], b: &[i8], dim: usize) -> bool {
+pub(crate) fn within_i16(a: &[i8], b: &[i8], dim: usize) -> bool {
     let (na, _) = max_norm_sq(a, dim);
     let (nb, unflippable) = max_norm_sq(b, dim);
     !unflippable && na.saturating_mul(nb) <= MAX_NORM_PRODUCT_SQ
@@ -90,7 +84,7 @@ pub(super) fn within_i16(a: &[i8], b: &[i8], dim: usize) -> bool {
 
 /// Runs the 16-bit sweep if this CPU has AVX2, `dim` fits a panel and the
 /// norms allow it; returns whether it ran.
-pub(super) fn try_sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) -> bool {
+pub(crate) fn try_sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) -> bool {
     if !available() || !tiled::fits::<Bytes>(dim) || !within_i16(a, b, dim) {
         return false;
     }
@@ -120,7 +114,8 @@ fn word(bytes: [i8; BYTES]) -> u32 {
 struct Bytes;
 
 impl Kernel for Bytes {
-    sweep::scores_of!(I8);
+    kernel::scores_of!(I8);
+    kernel::dots_of!(I8);
     const K_PER_WORD: usize = BYTES;
 
     /// Components `4 g..4 g + 4` (zero past the end).
@@ -152,18 +147,11 @@ impl Kernel for Bytes {
         if C != COL_TILE {
             return portable::<R, C>(a, groups, panel);
         }
-        lanes_x86::tile::<Acc16, NV, R, C>(a, groups, panel, None)
+        lanes::tile::<Acc16, NV, R, C>(a, groups, panel, None)
     }
 
     // With 256-bit compares.
-    cols_x86::vector_cols!();
-
-    /// Only through the checked entry point; never compiled without it.
-    fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
-        if !try_sweep(a, b, dim, ws) {
-            I8::sweep_tiled(a, b, dim, ws);
-        }
-    }
+    cols::vector_cols!();
 }
 
 /// The same tile in plain Rust (`i32` sums), for tile shapes the vectors do

@@ -4,7 +4,7 @@
 //!
 //! `vpdpbusd` multiplies four unsigned bytes by four signed bytes and adds
 //! the four products to a 32-bit lane: 64 multiply-adds per instruction,
-//! twice `pmaddwd`'s 32 (see [`super::madd_x86`]). Rows of `a` are made
+//! twice `pmaddwd`'s 32 (see [`super::i8_pmaddwd_build`]). Rows of `a` are made
 //! unsigned by adding [`BIAS`] (`a ^ 0x80`), so each lane computes
 //! `dot(a, b) + BIAS * sum(b)`; every panel column carries one extra word,
 //! `-BIAS * sum(b)`, that starts its accumulators, so the tile is the exact
@@ -20,12 +20,14 @@ use core::arch::x86_64::{
     __m512i, _mm512_dpbusd_epi32, _mm512_loadu_si512, _mm512_set1_epi32, _mm512_storeu_si512,
 };
 
-use super::cols_x86;
-use super::kernel_i8::I8;
-use super::lanes_x86::{self, Lanes};
-use super::sweep::{self, Kernel};
-use super::tiled::{self, RowWords, MAX_COL_TILE};
-use super::workspace::Split;
+use super::cols;
+use super::detect;
+use super::lanes::{self, Lanes};
+use crate::matching::kernel::{self, Kernel};
+use crate::matching::kernel::{RowWords, MAX_COL_TILE};
+use crate::matching::kernel_i8::I8;
+use crate::matching::tiled;
+use crate::matching::workspace::Split;
 
 /// Added to every component of `a` to make it unsigned.
 const BIAS: i32 = 128;
@@ -43,31 +45,15 @@ const ROW_TILE: usize = 4;
 const COL_TILE: usize = NV * LANES;
 const _: () = assert!(COL_TILE <= MAX_COL_TILE);
 
-/// Whether this CPU runs [`sweep`]: AVX-512 F, BW and VNNI (and AVX2, for
-/// the column bests), detected once by `std` (cached by its CPUID probe),
-/// or enabled at compile time.
+/// Whether this CPU runs [`sweep`]: AVX2 and AVX-512 F, BW and VNNI (see
+/// [`detect::avx512_vnni`]).
 fn available() -> bool {
-    #[cfg(feature = "std")]
-    {
-        std::is_x86_feature_detected!("avx2")
-            && std::is_x86_feature_detected!("avx512f")
-            && std::is_x86_feature_detected!("avx512bw")
-            && std::is_x86_feature_detected!("avx512vnni")
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        cfg!(all(
-            target_feature = "avx2",
-            target_feature = "avx512f",
-            target_feature = "avx512bw",
-            target_feature = "avx512vnni"
-        ))
-    }
+    detect::avx512_vnni()
 }
 
 /// Runs the VNNI tiled sweep if this CPU has it and `dim` fits a panel;
 /// returns whether it ran (the caller then falls back on its own kernel).
-pub(super) fn try_sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) -> bool {
+pub(crate) fn try_sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) -> bool {
     if !available() || !tiled::fits::<Vnni>(dim) {
         return false;
     }
@@ -97,7 +83,8 @@ fn word(bytes: [u8; BYTES]) -> u32 {
 struct Vnni;
 
 impl Kernel for Vnni {
-    sweep::scores_of!(I8);
+    kernel::scores_of!(I8);
+    kernel::dots_of!(I8);
     const K_PER_WORD: usize = BYTES;
     /// The accumulator start `-BIAS * sum(b)`.
     const EXTRA_GROUPS: usize = 1;
@@ -156,17 +143,10 @@ impl Kernel for Vnni {
         if C != COL_TILE || start.len() != C {
             return portable::<R, C>(a, data, panel, start);
         }
-        lanes_x86::tile::<Zmm, NV, R, C>(a, data, panel, Some(start))
+        lanes::tile::<Zmm, NV, R, C>(a, data, panel, Some(start))
     }
 
-    cols_x86::vector_cols!();
-
-    /// Only through the checked entry point; never compiled without it.
-    fn sweep_tiled(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) {
-        if !try_sweep(a, b, dim, ws) {
-            I8::sweep_tiled(a, b, dim, ws);
-        }
-    }
+    cols::vector_cols!();
 }
 
 /// The same tile in plain Rust, for tile shapes the vectors do not cover.

@@ -16,8 +16,7 @@ use core::arch::x86_64::{
     _mm256_set1_ps, _mm256_storeu_ps, _mm256_storeu_si256, _CMP_GT_OQ, _CMP_ORD_Q,
 };
 
-use super::sweep::Kernel;
-use super::tiled;
+use crate::matching::kernel::{offer_rows, Kernel};
 
 /// 32-bit lanes per 256-bit vector.
 const LANES: usize = 8;
@@ -203,7 +202,7 @@ pub(super) unsafe fn offer<K, const R: usize, const C: usize>(
     K::Score: Gt8,
 {
     if !offer_tile_cols(s, best, idx, i0) {
-        tiled::offer_rows::<K, R, C>(s, best, idx, i0);
+        offer_rows::<K, R, C>(s, best, idx, i0);
     }
 }
 
@@ -212,7 +211,7 @@ pub(super) unsafe fn offer<K, const R: usize, const C: usize>(
 /// scores, AVX2 for `i32`): [`Kernel::offer_tile_cols`] through [`offer`].
 macro_rules! vector_cols {
     () => {
-        /// With 256-bit compares and blends ([`super::cols_x86`]).
+        /// With 256-bit compares and blends ([`super::cols`]).
         #[inline(always)]
         fn offer_tile_cols<const R: usize, const C: usize>(
             s: &[[Self::Score; C]; R],
@@ -223,7 +222,7 @@ macro_rules! vector_cols {
             // SAFETY: only reached from the kernel's checked entry point,
             // into which it is inlined, and that enables the instruction
             // set of `Self::Score`'s `Gt8` impl.
-            unsafe { super::cols_x86::offer::<Self, R, C>(s, best, idx, i0) }
+            unsafe { super::cols::offer::<Self, R, C>(s, best, idx, i0) }
         }
     };
 }

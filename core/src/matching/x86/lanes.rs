@@ -1,5 +1,5 @@
-//! The int8 register tile shared by the x86-64 kernels ([`super::madd_x86`],
-//! [`super::avx2_x86`], [`super::maddubs_x86`], [`super::vnni_x86`]): `R` rows by `NV`
+//! The int8 register tile shared by the x86-64 kernels ([`super::i8_pmaddwd_build`],
+//! [`super::i8_avx2_pmaddwd`], [`super::i8_avx2_pmaddubsw`], [`super::i8_avx512_vnni`]): `R` rows by `NV`
 //! vectors of 32-bit lanes, one broadcast row word multiply-added into each
 //! accumulator per word group. Each kernel supplies its vector type and its
 //! multiply-add; [`Ymm`] is the AVX2 one.
@@ -10,14 +10,14 @@ use core::arch::x86_64::{
     _mm256_setzero_si256, _mm256_storeu_si256,
 };
 
-use super::tiled::{RowWords, PANEL_GROUPS};
+use crate::matching::kernel::{RowWords, PANEL_GROUPS};
 
 /// 32-bit lanes of a 256-bit vector.
 const YMM_LANES: usize = 8;
 
 /// One vector of 32-bit lanes and the operations the tile needs. Every
 /// method is `#[inline(always)]` in its impl. Its intrinsics are sound
-/// because the build enables their instruction set ([`super::madd_x86`]) or
+/// because the build enables their instruction set ([`super::i8_pmaddwd_build`]) or
 /// because they are only reached from the kernel's checked
 /// `#[target_feature]` entry point (the others).
 pub(super) trait Lanes: Copy {
@@ -75,8 +75,8 @@ pub(super) fn tile<V: Lanes, const NV: usize, const R: usize, const C: usize>(
 }
 
 /// A 256-bit vector of eight `i32` lanes, multiply-added with `vpmaddwd`:
-/// the vector of [`super::avx2_x86`]'s tile, whose zero, splat and load
-/// [`super::maddubs_x86`] reuses. Only reached from those kernels' checked
+/// the vector of [`super::i8_avx2_pmaddwd`]'s tile, whose zero, splat and load
+/// [`super::i8_avx2_pmaddubsw`] reuses. Only reached from those kernels' checked
 /// AVX2 entry points.
 #[derive(Clone, Copy)]
 pub(super) struct Ymm(pub(super) __m256i);
