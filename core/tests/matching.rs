@@ -5,65 +5,16 @@ use liftfeat_core::error::{CapacityError, Error};
 use liftfeat_core::matching::{
     match_f32, match_i8, Match, MatchConfig, MatchWorkspace, MAX_I8_DIM,
 };
-use liftfeat_core::quant::{quantize, QUANT_SCALE};
+use liftfeat_core::quant::quantize;
 use liftfeat_core::DESCRIPTOR_DIM;
 use proptest::prelude::*;
+
+mod matching_support;
+use matching_support::{i8_sim, naive, sim_f32};
 
 /// Denominator of the f32 test values: their products and sums are exact in
 /// f32, so every summation order gives the same similarities (and ties).
 const EXACT_STEP: f32 = 8.0;
-
-/// Brute force: S, first argmax of rows and columns, mutual check, filters.
-fn naive(s: &[Vec<f32>], cfg: &MatchConfig) -> Vec<(u32, u32, f32)> {
-    let n = s.len();
-    let m = s.first().map_or(0, Vec::len);
-    let argmax = |vals: &mut dyn Iterator<Item = f32>| -> Option<usize> {
-        let mut best: Option<(usize, f32)> = None;
-        for (k, v) in vals.enumerate() {
-            if v.is_nan() || v == f32::NEG_INFINITY {
-                continue;
-            }
-            if best.is_none_or(|(_, b)| v > b) {
-                best = Some((k, v));
-            }
-        }
-        best.map(|(k, _)| k)
-    };
-    let mut out = Vec::new();
-    for i in 0..n {
-        let Some(j) = argmax(&mut s[i].iter().copied()) else {
-            continue;
-        };
-        if argmax(&mut (0..n).map(|r| s[r][j])) != Some(i) {
-            continue;
-        }
-        let best = s[i][j];
-        if cfg.min_cossim > 0.0 && best <= cfg.min_cossim {
-            continue;
-        }
-        if cfg.ratio < 1.0 && m > 1 {
-            let mut sorted: Vec<f32> = s[i].iter().copied().filter(|v| !v.is_nan()).collect();
-            sorted.sort_by(|a, b| b.total_cmp(a));
-            let second = sorted.get(1).copied().unwrap_or(f32::NEG_INFINITY);
-            // The documented form of d(best) < ratio * d(second), d(s) = sqrt(2 - 2 s).
-            if second != f32::NEG_INFINITY && 1.0 - best >= cfg.ratio * cfg.ratio * (1.0 - second) {
-                continue;
-            }
-        }
-        out.push((i as u32, j as u32, best));
-    }
-    out
-}
-
-fn sim_f32(a: &[f32], b: &[f32], dim: usize) -> Vec<Vec<f32>> {
-    a.chunks_exact(dim)
-        .map(|x| {
-            b.chunks_exact(dim)
-                .map(|y| x.iter().zip(y).map(|(p, q)| p * q).sum())
-                .collect()
-        })
-        .collect()
-}
 
 fn run_f32(a: &[f32], b: &[f32], dim: usize, cfg: &MatchConfig) -> Vec<(u32, u32, f32)> {
     let (n, m) = (a.len() / dim, b.len() / dim);
@@ -129,24 +80,6 @@ proptest! {
         cfg in cfg_strategy()) {
         prop_assert_eq!(run_i8(&a, &b, dim, &cfg), naive(&i8_sim(&a, &b, dim), &cfg));
     }
-}
-
-/// Exact int8 similarities `dot / 127^2`.
-fn i8_sim(a: &[i8], b: &[i8], dim: usize) -> Vec<Vec<f32>> {
-    let unit = QUANT_SCALE * QUANT_SCALE;
-    a.chunks_exact(dim)
-        .map(|x| {
-            b.chunks_exact(dim)
-                .map(|y| {
-                    x.iter()
-                        .zip(y)
-                        .map(|(&p, &q)| i32::from(p) * i32::from(q))
-                        .sum::<i32>() as f32
-                        / unit
-                })
-                .collect()
-        })
-        .collect()
 }
 
 /// Several column blocks and partial tiles, extreme values: 300 x 250 at
