@@ -4,8 +4,10 @@
 //! `vpmaddubsw` multiplies unsigned by signed bytes and adds adjacent pairs
 //! into `i16` lanes: 32 multiply-adds per instruction, twice `vpmaddwd`'s 16
 //! (see [`super::i8_avx2_pmaddwd`]), and the bytes need no widening. A signed row
-//! byte `x` enters as `|x|`, the panel byte `y` as `sign(x) * y`
-//! (`vpabsb`, `vpsignb`), so each product is exactly `x * y`.
+//! byte `x` enters as `|x|` (packed once per row and block beside the signed
+//! bytes, so the tile needs no `vpabsb`), the panel byte `y` as
+//! `sign(x) * y` (`vpsignb`), so each product is exactly `x * y`: per 32
+//! multiply-adds one `vpsignb`, one `vpmaddubsw` and one `vpaddw`.
 //!
 //! The `i16` lanes are exact only if no partial sum leaves the `i16` range.
 //! Every lane sums the products of a subset of components, and by
@@ -14,7 +16,8 @@
 //! `b` holds no `-128` (whose sign flip does not fit a byte). Quantized unit
 //! descriptors (`crate::quant`, norm at most about 131) always pass; other
 //! inputs go to the `i32` tiles. The scores are then the same exact dot
-//! products as [`I8`]'s, widened to `i32` when the tile is stored.
+//! products as [`I8`]'s, widened to `i32` when the tile is stored (one
+//! `vpmaddwd` with ones adds each lane's two `i16` halves).
 //!
 //! The whole tiled sweep is compiled inside one `#[target_feature]` entry
 //! point ([`sweep`]); the kernel type [`Bytes`] is private to this module,
@@ -22,13 +25,12 @@
 #![allow(unsafe_code)]
 
 use core::arch::x86_64::{
-    _mm256_abs_epi8, _mm256_add_epi16, _mm256_add_epi32, _mm256_maddubs_epi16, _mm256_sign_epi8,
-    _mm256_slli_epi32, _mm256_srai_epi32, _mm256_storeu_si256,
+    _mm256_add_epi16, _mm256_madd_epi16, _mm256_maddubs_epi16, _mm256_set1_epi16, _mm256_sign_epi8,
 };
 
 use super::cols;
 use super::detect;
-use super::lanes::{self, Lanes, Ymm};
+use super::lanes::{Lanes, Ymm};
 use crate::matching::kernel::{self, Kernel};
 use crate::matching::kernel::{RowWords, MAX_COL_TILE, PANEL_GROUPS};
 use crate::matching::kernel_i8::I8;
@@ -46,8 +48,9 @@ const ROW_TILE: usize = 4;
 /// Columns per register tile.
 const COL_TILE: usize = NV * LANES;
 const _: () = assert!(COL_TILE <= MAX_COL_TILE);
-/// Bits of one `i16` half of a 32-bit lane.
-const HALF_BITS: i32 = 16;
+/// Where a packed row's magnitude words start (after at most this many
+/// signed words: `dim <= 128`).
+const ABS_WORDS: usize = PANEL_GROUPS / 2;
 /// The panel byte whose sign flip overflows.
 const UNFLIPPABLE: i8 = i8::MIN;
 /// Largest product of the squared norms that keeps every lane in `i16`.
@@ -85,7 +88,7 @@ pub(crate) fn within_i16(a: &[i8], b: &[i8], dim: usize) -> bool {
 /// Runs the 16-bit sweep if this CPU has AVX2, `dim` fits a panel and the
 /// norms allow it; returns whether it ran.
 pub(crate) fn try_sweep(a: &[i8], b: &[i8], dim: usize, ws: &mut Split<'_>) -> bool {
-    if !available() || !tiled::fits::<Bytes>(dim) || !within_i16(a, b, dim) {
+    if !available() || dim.div_ceil(BYTES) > ABS_WORDS || !within_i16(a, b, dim) {
         return false;
     }
     // SAFETY: `available` has checked that the CPU executes AVX2
@@ -125,7 +128,10 @@ impl Kernel for Bytes {
         word([at(0), at(1), at(2), at(3)])
     }
 
-    /// Whole quads branch-free; the tail and the padding as in [`Self::pack`].
+    /// Whole quads branch-free; the tail and the padding as in
+    /// [`Self::pack`]. Words `ABS_WORDS..ABS_WORDS + groups` get the same
+    /// components' magnitudes (`|x|` as unsigned bytes), so the tile needs no
+    /// `vpabsb`.
     #[inline(always)]
     fn pack_row(row: &[i8], groups: usize, out: &mut RowWords) {
         let quads = row.chunks_exact(BYTES);
@@ -136,6 +142,10 @@ impl Kernel for Bytes {
         for (g, w) in out.iter_mut().enumerate().take(groups).skip(whole) {
             *w = Self::pack(row, g);
         }
+        let (signed, magnitudes) = out.split_at_mut(ABS_WORDS);
+        for (m, &w) in magnitudes.iter_mut().zip(signed.iter()).take(groups) {
+            *m = u32::from_le_bytes(w.to_le_bytes().map(|v| (v as i8).unsigned_abs()));
+        }
     }
 
     #[inline(always)]
@@ -144,10 +154,10 @@ impl Kernel for Bytes {
         groups: usize,
         panel: &[u32],
     ) -> [[i32; C]; R] {
-        if C != COL_TILE {
+        if C != COL_TILE || groups > ABS_WORDS {
             return portable::<R, C>(a, groups, panel);
         }
-        lanes::tile::<Acc16, NV, R, C>(a, groups, panel, None)
+        tile16::<R, C>(a, groups, panel)
     }
 
     // With 256-bit compares.
@@ -176,53 +186,45 @@ fn portable<const R: usize, const C: usize>(
     acc
 }
 
-/// A 256-bit vector of sixteen `i16` partial sums, two per 32-bit lane;
-/// zero, splat and load are [`Ymm`]'s.
-#[derive(Clone, Copy)]
-struct Acc16(Ymm);
-
-impl Lanes for Acc16 {
-    const W: usize = Ymm::W;
-
-    #[inline(always)]
-    fn zero() -> Self {
-        Acc16(Ymm::zero())
-    }
-
-    #[inline(always)]
-    fn splat(w: u32) -> Self {
-        Acc16(Ymm::splat(w))
-    }
-
-    #[inline(always)]
-    fn load(x: &[u32]) -> Self {
-        Acc16(Ymm::load(x))
-    }
-
-    /// `self + (x0 y0 + x1 y1, x2 y2 + x3 y3)` per lane, in `i16` halves
-    /// (`a` the broadcast row word, `b` the panel vector).
-    #[inline(always)]
-    fn mac(self, a: Self, b: Self) -> Self {
-        let (acc, a, b) = (self.0 .0, a.0 .0, b.0 .0);
-        // SAFETY: only reached from `sweep` (AVX2 checked).
-        Acc16(Ymm(unsafe {
-            let products = _mm256_maddubs_epi16(_mm256_abs_epi8(a), _mm256_sign_epi8(b, a));
-            _mm256_add_epi16(acc, products)
-        }))
-    }
-
-    /// Each lane's two `i16` halves, sign-extended and added.
-    #[inline(always)]
-    fn store(self, out: &mut [i32]) {
-        let Ok(out) = <&mut [i32; LANES]>::try_from(out) else {
-            return;
-        };
-        // SAFETY: `out` is 32 writable bytes and the store has no alignment
-        // requirement; only reached from `sweep` (AVX2 checked).
-        unsafe {
-            let lo = _mm256_srai_epi32::<HALF_BITS>(_mm256_slli_epi32::<HALF_BITS>(self.0 .0));
-            let hi = _mm256_srai_epi32::<HALF_BITS>(self.0 .0);
-            _mm256_storeu_si256(out.as_mut_ptr().cast(), _mm256_add_epi32(lo, hi));
+/// Scores of `R` packed rows against a panel of `C == NV * 8` columns over
+/// `groups <= ABS_WORDS` word groups: per row and word group, the row word
+/// and its magnitudes are broadcast once; per panel vector, `vpsignb` gives
+/// the panel bytes the row's signs, `vpmaddubsw` multiplies them by the
+/// magnitudes and adds adjacent pairs, `vpaddw` accumulates in `i16`. Each
+/// lane's two `i16` halves are summed into `i32` by one `vpmaddwd` with ones
+/// at the end.
+#[inline(always)]
+fn tile16<const R: usize, const C: usize>(
+    a: &[RowWords; R],
+    groups: usize,
+    panel: &[u32],
+) -> [[i32; C]; R] {
+    let mut acc = [[Ymm::zero(); NV]; R];
+    for (k, bk) in panel.chunks_exact(C).take(groups).enumerate() {
+        let mut bv = [Ymm::zero(); NV];
+        for (v, w) in bv.iter_mut().zip(bk.chunks_exact(LANES)) {
+            *v = Ymm::load(w);
+        }
+        for (acc_r, row) in acc.iter_mut().zip(a.iter()) {
+            let signs = Ymm::splat(row[k]).0;
+            let magnitudes = Ymm::splat(row[ABS_WORDS + k]).0;
+            for (o, y) in acc_r.iter_mut().zip(bv.iter()) {
+                // SAFETY: only reached from `sweep` (AVX2 checked).
+                o.0 = unsafe {
+                    let signed = _mm256_sign_epi8(y.0, signs);
+                    _mm256_add_epi16(o.0, _mm256_maddubs_epi16(magnitudes, signed))
+                };
+            }
         }
     }
+    let mut out = [[0i32; C]; R];
+    // SAFETY: only reached from `sweep` (AVX2 checked).
+    let ones = unsafe { _mm256_set1_epi16(1) };
+    for (out_r, acc_r) in out.iter_mut().zip(acc.iter()) {
+        for (o, v) in out_r.chunks_exact_mut(LANES).zip(acc_r.iter()) {
+            // SAFETY: only reached from `sweep` (AVX2 checked).
+            Ymm(unsafe { _mm256_madd_epi16(v.0, ones) }).store(o);
+        }
+    }
+    out
 }
