@@ -2,7 +2,7 @@
 //! element type, the dimension, the CPU and the cap of [`super::isa`].
 //!
 //! It is the only module that imports both the generic layer and the
-//! architecture folders ([`super::x86`], [`super::aarch64`]).
+//! architecture folders (`x86/`, `aarch64/`).
 
 use super::isa::{max_isa, Isa};
 use super::kernel_f32::{self, F32};
@@ -177,7 +177,7 @@ pub(crate) fn sweep_f32(a: &[f32], b: &[f32], dim: usize, ws: &mut Split<'_>) {
 /// The instruction-set level a [`match_i8`](super::match_i8) (or
 /// [`MatchPart::sweep_i8`](super::MatchPart::sweep_i8)) call with
 /// descriptors of length `dim` would use now, on this CPU under the cap
-/// [`max_isa`](super::max_isa): for a bench to report beside its timings.
+/// [`max_isa`]: for a bench to report beside its timings.
 ///
 /// ```
 /// use liftfeat_core::matching::{active_isa_i8, set_max_isa, Isa};

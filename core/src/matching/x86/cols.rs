@@ -1,7 +1,7 @@
 //! The column bests of one score tile with 256-bit compares and blends:
 //! `i32` scores with AVX2, `f32` scores with AVX.
 //!
-//! LLVM keeps the portable update ([`super::tiled`]'s `offer_cols`) as one
+//! LLVM keeps the portable update (`kernel::offer_cols`) as one
 //! compare and branch per score. Here the tile's rows are first reduced in
 //! registers (rows in ascending order, a strictly greater score wins, so
 //! ties keep the lowest row, as in the portable form; an f32 NaN never
