@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use liftfeat_core::detect::{
-    detect, scratch_len, DetectConfig, DetectMode, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD,
+    detect, scratch_len, DetectConfig, DetectMode, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD,
     MAX_NMS_RADIUS, REFERENCE_TOP_K,
 };
 use liftfeat_core::error::{CapacityError, ConfigError, Error, ShapeError};
@@ -34,6 +34,8 @@ fn builders_set_one_field_each() {
         DetectConfig {
             threshold: 0.3,
             nms_radius: 4,
+            border: 0,
+            subpixel: SubPixel::Off,
             mode: DetectMode::TopK(7)
         }
     );

@@ -5,8 +5,8 @@
 
 mod detect_support;
 
-use detect_support::{heatmap, reference_from_heatmap, run_detect, PIXELS};
-use liftfeat_core::detect::{DetectConfig, DetectMode};
+use detect_support::{heatmap, reference_from_heatmap, run_detect, sort_ranked, PIXELS};
+use liftfeat_core::detect::{DetectConfig, DetectMode, SubPixel};
 use liftfeat_core::error::{CapacityError, Error};
 use liftfeat_core::view::{GridSize, Logits, LogitsView, QuantLogitsView};
 use liftfeat_core::{CELL, KEYPOINT_CHANNELS};
@@ -16,6 +16,7 @@ const MAX_CELL_ROWS: usize = 6;
 const MAX_CELL_COLS: usize = 7;
 const MAX_RADIUS: usize = 20;
 const MAX_K: usize = 24;
+const MAX_BORDER: usize = 10;
 /// Thresholds from "everything passes" to "rarely anything passes".
 const THRESHOLDS: [f32; 7] = [0.0, 1e-7, 0.005, 0.016, 0.05, 0.1, 0.4];
 
@@ -50,6 +51,10 @@ fn case() -> impl Strategy<Value = Case> {
                 Just(cells),
                 (0..=h * CELL, 0..=w * CELL).prop_map(|(vh, vw)| GridSize::new(vh, vw)),
                 (0..THRESHOLDS.len(), 0..=MAX_RADIUS, mode()),
+                (
+                    0..=MAX_BORDER,
+                    prop_oneof![Just(SubPixel::Off), Just(SubPixel::Quadratic)],
+                ),
                 prop::collection::vec(0..n_levels, n),
                 prop_oneof![Just(0.5f32), Just(1.0), Just(2.5)],
                 prop::collection::vec(prop_oneof![Just(0.0f32), Just(3.0), Just(8.0)], h * w),
@@ -57,12 +62,23 @@ fn case() -> impl Strategy<Value = Case> {
             )
         })
         .prop_map(
-            |(cells, valid, (t, radius, mode), levels, step, dustbin_boost, poison)| Case {
+            |(
+                cells,
+                valid,
+                (t, radius, mode),
+                (border, subpixel),
+                levels,
+                step,
+                dustbin_boost,
+                poison,
+            )| Case {
                 cells,
                 valid,
                 cfg: DetectConfig::new()
                     .with_threshold(THRESHOLDS[t])
                     .with_nms_radius(radius)
+                    .with_border(border)
+                    .with_subpixel(subpixel)
                     .with_mode(mode),
                 levels,
                 step,
@@ -146,7 +162,7 @@ proptest! {
         let all = run_detect(&logits, case.valid, &case.cfg.with_mode(DetectMode::Parity), all_pixels(case.cells)).unwrap();
         let top = run_detect(&logits, case.valid, &case.cfg.with_mode(DetectMode::TopK(k)), k).unwrap();
         let mut sorted = all.clone();
-        sorted.sort_by(|a, b| b.score.total_cmp(&a.score));
+        sort_ranked(&mut sorted);
         sorted.truncate(k);
         prop_assert_eq!(top, sorted);
     }

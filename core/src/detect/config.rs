@@ -1,4 +1,5 @@
-//! Detector configuration: threshold, NMS radius, output mode.
+//! Detector configuration: threshold, NMS radius, border margin, sub-pixel
+//! refinement, output mode.
 
 use crate::error::ConfigError;
 
@@ -13,6 +14,28 @@ pub const REFERENCE_TOP_K: usize = 4096;
 /// every 8 pixels of radius.
 pub const MAX_NMS_RADIUS: usize = 64;
 
+/// Border margin, in pixels, that users get by default: keypoints closer than
+/// this to the image border are dropped. The network fires on the image
+/// border, where the zero padding of its convolutions makes a strong edge;
+/// four pixels clear the 3x3 receptive field of the last upsampled layer
+/// with a pixel to spare, and match the margin SuperPoint-style detectors
+/// remove. The reference extractor keeps every pixel (margin 0).
+pub const USER_BORDER: usize = 4;
+
+/// How keypoint positions are refined below a pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum SubPixel {
+    /// Whole pixels, as the reference extractor returns them.
+    Off,
+    /// A parabola through the peak and its two neighbours, fitted along each
+    /// axis separately over the 3x3 scores around the NMS peak; the offset is
+    /// the vertex, within half a pixel of the peak. An axis whose neighbour
+    /// lies outside the padded image, or whose three scores are equal, keeps
+    /// its whole-pixel position. The score stays the peak pixel's score.
+    Quadratic,
+}
+
 /// Which keypoints [`detect`](super::detect) returns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -20,8 +43,9 @@ pub enum DetectMode {
     /// Every keypoint above the threshold, row-major (y, then x), exactly as
     /// the reference extractor returns them.
     Parity,
-    /// The `k` best keypoints, by score descending, ties by row-major index
-    /// ascending. Fewer when fewer pass the threshold.
+    /// The `k` best keypoints, by score descending, ties by position (row,
+    /// then column) ascending: row-major order for whole pixels. Fewer when
+    /// fewer pass the threshold.
     TopK(usize),
 }
 
@@ -35,17 +59,47 @@ pub struct DetectConfig {
     /// Half-size of the NMS window: `(2r + 1) x (2r + 1)` pixels, clipped at
     /// the image border. 0 disables suppression. At most [`MAX_NMS_RADIUS`].
     pub nms_radius: usize,
+    /// Keypoints closer than this many pixels to the border of the original
+    /// image are dropped (after NMS, so they still suppress their
+    /// neighbours). 0 keeps every pixel, as the reference does.
+    pub border: usize,
+    /// Sub-pixel refinement of each kept peak.
+    pub subpixel: SubPixel,
     /// Output mode.
     pub mode: DetectMode,
 }
 
 impl DetectConfig {
-    /// The reference settings: threshold 0.1, 5x5 NMS, parity mode.
+    /// The reference settings: threshold 0.1, 5x5 NMS, no border margin,
+    /// whole pixels, parity mode.
     pub const fn new() -> Self {
         Self {
             threshold: DEFAULT_THRESHOLD,
             nms_radius: DEFAULT_NMS_RADIUS,
+            border: 0,
+            subpixel: SubPixel::Off,
             mode: DetectMode::Parity,
+        }
+    }
+
+    /// The same configuration with another border margin, in pixels.
+    pub const fn with_border(mut self, border: usize) -> Self {
+        self.border = border;
+        self
+    }
+
+    /// The same configuration with another sub-pixel refinement.
+    pub const fn with_subpixel(mut self, subpixel: SubPixel) -> Self {
+        self.subpixel = subpixel;
+        self
+    }
+
+    /// Radius of the rows the detector keeps in its ring: the NMS window, and
+    /// at least the 3x3 neighbourhood that sub-pixel refinement reads.
+    pub(super) const fn window_radius(&self) -> usize {
+        match self.subpixel {
+            SubPixel::Quadratic if self.nms_radius == 0 => 1,
+            _ => self.nms_radius,
         }
     }
 

@@ -41,8 +41,8 @@ mod sink;
 mod source;
 
 pub use config::{
-    DetectConfig, DetectMode, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD, MAX_NMS_RADIUS,
-    REFERENCE_TOP_K,
+    DetectConfig, DetectMode, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD, MAX_NMS_RADIUS,
+    REFERENCE_TOP_K, USER_BORDER,
 };
 
 use crate::error::{CapacityError, Error, ShapeError};
@@ -60,19 +60,23 @@ pub const MAX_IMAGE_SIDE: usize = 1 << 24;
 /// `cfg.nms_radius`: `(min(2 ceil(r / 8) + 1, height) * 65 + 4) * width`. It grows
 /// with the width only (and with the radius), never with the height.
 pub fn scratch_len(cells: GridSize, cfg: &DetectConfig) -> usize {
-    ring::scratch_floats(cells.height, cells.width, cfg.nms_radius)
+    ring::scratch_floats(cells.height, cells.width, cfg.window_radius())
 }
 
 /// Detects keypoints in `logits` (`65 x Hc x Wc`), writing them to `out`.
 ///
 /// `valid` is the original (unpadded) image size in pixels; keypoints with
 /// `x >= valid.width` or `y >= valid.height` are dropped, but padding pixels
-/// still take part in NMS, as in the reference. Coordinates are integer
-/// pixels, scores are softmax probabilities.
+/// still take part in NMS, as in the reference. Keypoints closer than
+/// `cfg.border` pixels to the valid image's border are dropped too, after
+/// NMS. Coordinates are whole
+/// pixels, or refined below a pixel with [`SubPixel::Quadratic`]; scores
+/// are softmax probabilities of the peak pixel.
 ///
 /// - [`DetectMode::Parity`]: every keypoint, row-major (y, then x).
 /// - [`DetectMode::TopK`]`(k)`: the `k` best, score descending, ties by
-///   row-major index ascending (fewer if fewer pass the threshold).
+///   position (row, then column) ascending (fewer if fewer pass the
+///   threshold).
 ///
 /// Returns the number of keypoints written to the front of `out`.
 ///
@@ -117,7 +121,10 @@ pub fn detect(
         image,
         valid,
         radius: cfg.nms_radius,
+        window: cfg.window_radius(),
         threshold: cfg.threshold,
+        border: cfg.border,
+        subpixel: cfg.subpixel,
     };
     match cfg.mode {
         DetectMode::Parity => {
@@ -191,8 +198,8 @@ fn decode<S: LogitSource, K: Sink>(src: &S, params: &NmsParams, scratch: &mut [f
         return;
     }
     let cells = src.cells();
-    let reach = params.radius.div_ceil(CELL);
-    let rows = ring::ring_rows(cells.height, params.radius);
+    let reach = params.window.div_ceil(CELL);
+    let rows = ring::ring_rows(cells.height, params.window);
     let mut ring = Ring::new(scratch, rows, cells.width);
     let last_row = params.valid.height.div_ceil(CELL);
     for j in 0..last_row + reach {
@@ -200,7 +207,7 @@ fn decode<S: LogitSource, K: Sink>(src: &S, params: &NmsParams, scratch: &mut [f
             ring.fill_row(src, j, params.threshold);
         }
         if let Some(e) = j.checked_sub(reach).filter(|&e| e < last_row) {
-            emit_row(&ring, e, params, sink);
+            emit_row(&ring, src, e, params, sink);
         }
     }
 }

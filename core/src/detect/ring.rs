@@ -69,6 +69,27 @@ fn finite_probe(l: f32) -> f32 {
     l * 0.0
 }
 
+/// Score of pixel channel `c` of cell `(cy, cx)`, computed from the logits
+/// exactly as [`Ring::fill_row`] computes it, for cells the ring skipped.
+/// 0 when any logit of the cell is not finite, as in the ring.
+pub(super) fn pixel_score<S: LogitSource>(src: &S, cy: usize, cx: usize, c: usize) -> f32 {
+    let mut m = f32::NEG_INFINITY;
+    let mut probe = 0.0;
+    for ch in 0..=DUSTBIN {
+        let l = src.logit(ch, cy, cx);
+        m = m.max(l);
+        probe += finite_probe(l);
+    }
+    if probe != 0.0 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for ch in 0..=DUSTBIN {
+        sum += math::exp(src.logit(ch, cy, cx) - m);
+    }
+    math::exp(src.logit(c, cy, cx) - m) * (1.0 / sum)
+}
+
 /// The ring over the caller's scratch.
 pub(super) struct Ring<'s> {
     buf: &'s mut [f32],

@@ -35,7 +35,9 @@ impl Sink for AllSink<'_> {
 
 /// Rank order: higher score first, then smaller row-major index (y, then
 /// x). Scores are finite and positive and two keypoints never share a
-/// pixel, so this is a strict total order.
+/// peak pixel; refined positions stay within half a pixel of their peaks,
+/// so only two level neighbours refined onto the same point compare equal,
+/// and those are identical keypoints.
 #[inline]
 fn ranking(a: &Keypoint, b: &Keypoint) -> Ordering {
     b.score

@@ -2,7 +2,7 @@
 //! of scores and keypoints, and a small deterministic random generator.
 #![allow(dead_code)]
 
-use liftfeat_core::detect::{detect, scratch_len, DetectConfig, DetectMode};
+use liftfeat_core::detect::{detect, scratch_len, DetectConfig, DetectMode, SubPixel};
 use liftfeat_core::view::{GridSize, Logits, LogitsView};
 use liftfeat_core::{math, Error, Keypoint, CELL, KEYPOINT_CHANNELS};
 
@@ -41,8 +41,19 @@ pub fn heatmap(logit: &dyn Fn(usize, usize, usize) -> f32, cells: GridSize) -> V
     map
 }
 
-/// Brute-force NMS + threshold + mask over a heatmap, row-major, then the
-/// mode's selection (a full sort for top-k).
+/// Vertex of the parabola through three samples at -1, 0, 1, within half a
+/// pixel; 0 when they are level.
+fn parabola_vertex(before: f32, peak: f32, after: f32) -> f32 {
+    let curvature = before - 2.0 * peak + after;
+    if curvature.is_nan() || curvature >= 0.0 {
+        return 0.0;
+    }
+    (0.5 * (before - after) / curvature).clamp(-0.5, 0.5)
+}
+
+/// Brute-force NMS + threshold + mask + border margin over a heatmap,
+/// row-major, then the sub-pixel step, then the mode's selection (a full
+/// sort for top-k: score descending, then position).
 pub fn reference_from_heatmap(
     map: &[f32],
     image: GridSize,
@@ -50,11 +61,15 @@ pub fn reference_from_heatmap(
     cfg: &DetectConfig,
 ) -> Vec<Keypoint> {
     let (h, w, r) = (image.height, image.width, cfg.nms_radius as isize);
+    let b = cfg.border;
     let mut kps = Vec::new();
     for y in 0..valid.height.min(h) {
         for x in 0..valid.width.min(w) {
             let s = map[y * w + x];
             if s <= cfg.threshold {
+                continue;
+            }
+            if y < b || x < b || y + b >= valid.height || x + b >= valid.width {
                 continue;
             }
             let mut is_max = true;
@@ -66,21 +81,41 @@ pub fn reference_from_heatmap(
                     }
                 }
             }
-            if is_max {
-                kps.push(Keypoint {
-                    x: x as f32,
-                    y: y as f32,
-                    score: s,
-                });
+            if !is_max {
+                continue;
             }
+            let (mut fx, mut fy) = (x as f32, y as f32);
+            if cfg.subpixel == SubPixel::Quadratic {
+                if x >= 1 && x + 1 < w {
+                    fx += parabola_vertex(map[y * w + x - 1], s, map[y * w + x + 1]);
+                }
+                if y >= 1 && y + 1 < h {
+                    fy += parabola_vertex(map[(y - 1) * w + x], s, map[(y + 1) * w + x]);
+                }
+            }
+            kps.push(Keypoint {
+                x: fx,
+                y: fy,
+                score: s,
+            });
         }
     }
     if let DetectMode::TopK(k) = cfg.mode {
-        // Stable sort keeps row-major order among equal scores.
-        kps.sort_by(|a, b| b.score.total_cmp(&a.score));
+        sort_ranked(&mut kps);
         kps.truncate(k);
     }
     kps
+}
+
+/// Sorts keypoints as top-k ranks them: score descending, then row, then
+/// column (row-major order for whole pixels).
+pub fn sort_ranked(kps: &mut [Keypoint]) {
+    kps.sort_by(|a, b| {
+        b.score
+            .total_cmp(&a.score)
+            .then(a.y.total_cmp(&b.y))
+            .then(a.x.total_cmp(&b.x))
+    });
 }
 
 /// The naive reference detector over f32 logits.
