@@ -6,7 +6,7 @@ homography puts it: view 1 is warped by that homography and its patch
 around the prediction is slid over view 2, scored by zero-mean normalised
 cross-correlation, with a parabola per axis for the sub-pixel position. The
 homography is then estimated again from the points that aligned.
-`align` alone (translation only, no homography) is the probe's `ncc` form;
+`align` alone is the translation-only form (no homography, any pair);
 `aligned_matches` keeps the matches it aligns (the Rust
 `geometry::align_matches` + `aligned_pairs`, as `vo --align` uses them).
 """
@@ -16,8 +16,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from tools.render.homography import apply_h
+
 from .estimators import homography_params
-from .homography import apply_h
 
 #: Half side of the aligned patch (pixels): an 11 x 11 patch.
 RADIUS = 5
