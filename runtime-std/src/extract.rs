@@ -3,7 +3,9 @@
 use std::time::{Duration, Instant};
 
 use liftfeat_core::backend::Backend;
-use liftfeat_core::detect::{DetectConfig, DetectMode, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD};
+use liftfeat_core::detect::{
+    DetectConfig, DetectMode, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD, USER_BORDER,
+};
 use liftfeat_core::sample::Interpolation;
 use liftfeat_core::view::GridSize;
 
@@ -32,8 +34,14 @@ fn is_uniform(input: &[f32], valid: GridSize, stride: usize) -> bool {
         .all(|row| row.iter().take(valid.width).all(|&v| v == first))
 }
 
-/// Settings of an [`Extractor`]. [`Default`] is the reference extractor
-/// (parity mode: every keypoint above 0.1 after a 5x5 NMS, bicubic sampling).
+/// Settings of an [`Extractor`].
+///
+/// [`Default`] ([`ExtractConfig::new`]) is the reference extractor with two
+/// improvements for users: keypoints within [`USER_BORDER`] pixels of the
+/// image border are dropped, and positions are refined below a pixel
+/// ([`SubPixel::Quadratic`]). [`ExtractConfig::reference`] is the authors'
+/// pipeline exactly (parity mode: every keypoint above 0.1 after a 5x5 NMS,
+/// whole pixels, bicubic sampling).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub struct ExtractConfig {
@@ -49,6 +57,12 @@ pub struct ExtractConfig {
     /// number is bounded by the image (fewer than `1 / threshold + 1` per
     /// 8 x 8 cell, at most 64), and the buffers are sized for that bound.
     pub top_k: Option<usize>,
+    /// Keypoints closer than this many pixels to the image border are
+    /// dropped (0: none, as the reference).
+    pub border: usize,
+    /// Sub-pixel refinement of keypoint positions (descriptors and normals
+    /// are sampled at the refined positions).
+    pub subpixel: SubPixel,
     /// Interpolation of descriptors and normals at keypoints.
     pub interpolation: Interpolation,
     /// How an image is brought to the model input size.
@@ -64,16 +78,40 @@ impl Default for ExtractConfig {
 }
 
 impl ExtractConfig {
-    /// The reference settings (see the type's documentation).
+    /// The settings for users: the reference with a [`USER_BORDER`] margin
+    /// and sub-pixel refinement (see the type's documentation).
     pub const fn new() -> Self {
+        Self::reference()
+            .with_border(USER_BORDER)
+            .with_subpixel(SubPixel::Quadratic)
+    }
+
+    /// The authors' pipeline exactly: every keypoint above 0.1 after a 5x5
+    /// NMS, whole pixels, no border margin, bicubic sampling, the image
+    /// padded to the network's multiple of 32.
+    pub const fn reference() -> Self {
         Self {
             threshold: DEFAULT_THRESHOLD,
             nms_radius: DEFAULT_NMS_RADIUS,
             top_k: None,
+            border: 0,
+            subpixel: SubPixel::Off,
             interpolation: Interpolation::Bicubic,
             resize: ResizeMode::Pad,
             max_pixels: DEFAULT_MAX_PIXELS,
         }
+    }
+
+    /// Sets the border margin in pixels (0: keep keypoints on the border).
+    pub const fn with_border(mut self, border: usize) -> Self {
+        self.border = border;
+        self
+    }
+
+    /// Sets the sub-pixel refinement.
+    pub const fn with_subpixel(mut self, subpixel: SubPixel) -> Self {
+        self.subpixel = subpixel;
+        self
     }
 
     /// Sets the detection threshold.
@@ -121,6 +159,8 @@ impl ExtractConfig {
         DetectConfig::new()
             .with_threshold(self.threshold)
             .with_nms_radius(self.nms_radius)
+            .with_border(self.border)
+            .with_subpixel(self.subpixel)
             .with_mode(mode)
     }
 

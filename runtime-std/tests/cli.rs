@@ -499,10 +499,11 @@ fn match_homography_align_sharpens_a_known_warp() {
     );
     eprintln!("corner error: {before} px, aligned {after} px");
     assert!(before < 8.0, "{before}");
-    // Measured on x86_64, shipped weights of session 20: 3.24 px -> 1.30 px
-    // (session 19's weights: 2.46 -> 0.31). The 160 x 120 view keeps about
-    // 40 inliers in one part of the image, so the corners extrapolate.
-    assert!(after < 2.0 && after < before / 2.0, "{before} -> {after}");
+    // Measured on x86_64 with the shipped weights and sub-pixel keypoints:
+    // 1.21 px -> 0.73 px (whole-pixel keypoints: 3.24 -> 1.30). The 160 x 120
+    // view keeps about 40 inliers in one part of the image, so the corners
+    // extrapolate.
+    assert!(after < 1.0 && after < 0.8 * before, "{before} -> {after}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -31,3 +31,37 @@ fn embedded_model_runs_at_the_demo_size_and_another() {
     // The same graph pinned to another size (its input is dynamic).
     assert!(Model::embedded(ModelConfig::new(64, 96)).is_ok());
 }
+
+/// Keypoints of the left demo image with `config`.
+fn left_keypoints(config: ExtractConfig) -> Vec<liftfeat::Keypoint> {
+    let a = image("left");
+    let model = Model::embedded(ModelConfig::for_image(a.width(), a.height())).unwrap();
+    let mut ex = Extractor::new(model, config).unwrap();
+    ex.extract(&a).unwrap().keypoints().to_vec()
+}
+
+#[test]
+fn users_defaults_drop_border_keypoints_and_refine_positions_the_reference_does_not() {
+    let (w, h) = (160.0f32, 120.0f32);
+    let near_border = |k: &liftfeat::Keypoint, margin: f32| {
+        k.x < margin || k.y < margin || k.x > w - 1.0 - margin || k.y > h - 1.0 - margin
+    };
+    let reference = left_keypoints(ExtractConfig::reference());
+    // The network fires along the border of this image (the zero padding).
+    assert!(reference.iter().any(|k| near_border(k, 1.0)));
+    assert!(reference
+        .iter()
+        .all(|k| k.x.fract() == 0.0 && k.y.fract() == 0.0));
+
+    let users = left_keypoints(ExtractConfig::new());
+    assert!(!users.is_empty());
+    // Within half a pixel of the margin at most: refinement moves a peak by
+    // up to half a pixel.
+    let margin = liftfeat::USER_BORDER as f32 - 0.5;
+    assert!(users.iter().all(|k| !near_border(k, margin)), "{users:?}");
+    assert!(users
+        .iter()
+        .any(|k| k.x.fract() != 0.0 || k.y.fract() != 0.0));
+    // The border margin only removes keypoints; refinement only moves them.
+    assert!(users.len() < reference.len());
+}

@@ -290,7 +290,18 @@ fn eval_pairs_averages_the_auc_over_sampler_seeds() {
     // between seeds 0-2 on x86_64). Over 8 seeds it varies on any platform,
     // so all-equal errors mean the seed does not reach the sampler.
     let json_arg = json.to_str().unwrap();
-    let args = ["--json", json_arg, "--epipolar-px", "3", "--seeds", "8"];
+    // The reference pipeline (`--top-k 0`): whole-pixel keypoints on this
+    // rectified pair leave the sampler many equally good minimal sets.
+    let args = [
+        "--json",
+        json_arg,
+        "--epipolar-px",
+        "3",
+        "--seeds",
+        "8",
+        "--top-k",
+        "0",
+    ];
     let report = seeded_report(&eval_pairs(&file, &args), "1 pairs, 8 seeds", &json, 8);
     let errs = report["pairs"][0]["seed_pose_errors"].as_array().unwrap();
     assert_eq!(errs.len(), 8);

@@ -110,7 +110,7 @@ fn steady_state_extraction_and_matching_allocate_nothing() {
     let (l, r) = (left.view(), right.view());
 
     for top_k in [None, Some(f.manifest.top_k)] {
-        let cfg = ExtractConfig::new().with_top_k(top_k);
+        let cfg = ExtractConfig::reference().with_top_k(top_k);
         let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), cfg).unwrap();
         assert_eq!(
             second_frame(&mut ex, [&l, &l]),
@@ -131,7 +131,7 @@ fn steady_state_extraction_and_matching_allocate_nothing() {
 
     let p = f.manifest.padded_size;
     let model = Model::from_path(f.model_path(), ModelConfig::new(p.height, p.width)).unwrap();
-    let mut ex = Extractor::new(Uncounted(model), ExtractConfig::new()).unwrap();
+    let mut ex = Extractor::new(Uncounted(model), ExtractConfig::reference()).unwrap();
     // A different image of the same size on the second frame.
     let n = second_frame(&mut ex, [&l, &r]);
     assert_eq!(n, 0, "tract backend, everything but the network");
@@ -145,9 +145,9 @@ fn steady_state_extraction_and_matching_allocate_nothing() {
 
     let mut fa = Features::new();
     let mut fb = Features::new();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::new()).unwrap();
+    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     ex.extract_into(&l, &mut fa).unwrap();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "right"), ExtractConfig::new()).unwrap();
+    let mut ex = Extractor::new(FixtureBackend::new(&f, "right"), ExtractConfig::reference()).unwrap();
     ex.extract_into(&r, &mut fb).unwrap();
     for precision in [Precision::F32, Precision::Int8] {
         let mut m = Matcher::new(MatchOptions::new().with_precision(precision)).unwrap();

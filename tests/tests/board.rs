@@ -66,7 +66,7 @@ fn installed_board_pins_its_pool_and_runs_the_network_on_it() {
     let (config, resize) = board.input_for(image.width(), image.height());
     assert_eq!(config.threads, 1, "the model uses the installed pool");
     let model = Model::from_path(f.model_path(), config).unwrap();
-    let extract = ExtractConfig::new()
+    let extract = ExtractConfig::reference()
         .with_threshold(f.manifest.detection_threshold)
         .with_resize(resize);
     let got = Extractor::new(model, extract)

@@ -64,9 +64,10 @@ pub struct CommonArgs {
     /// the embedded default.
     #[arg(long, value_name = "PATH")]
     model: Option<PathBuf>,
-    /// Keypoints kept per image, best first; 0 keeps every keypoint above the
-    /// threshold in row-major order (the reference "parity" mode)
-    /// [default: 4096, or the board's].
+    /// Keypoints kept per image, best first, with sub-pixel positions and
+    /// none within 4 px of the border; 0 runs the reference pipeline: every
+    /// keypoint above the threshold in row-major order, whole pixels, border
+    /// included [default: 4096, or the board's].
     #[arg(long)]
     top_k: Option<usize>,
     /// Detection threshold on the keypoint score.
@@ -163,10 +164,14 @@ impl CommonArgs {
         }
     }
 
-    /// The extractor settings.
+    /// The extractor settings: the users' defaults (border margin,
+    /// sub-pixel positions), or with `--top-k 0` the reference pipeline.
     fn extract_config(&self) -> ExtractConfig {
-        ExtractConfig::new()
-            .with_threshold(self.threshold)
+        let base = match self.top_k() {
+            Some(_) => ExtractConfig::new(),
+            None => ExtractConfig::reference(),
+        };
+        base.with_threshold(self.threshold)
             .with_top_k(self.top_k())
             .with_max_pixels(self.max_pixels)
     }

@@ -47,7 +47,7 @@ fn threads_match_a_sequential_run_bit_for_bit() {
     let f = Fixture::seeded();
     let p = f.manifest.padded_size;
     let config = ModelConfig::new(p.height, p.width);
-    let cfg = ExtractConfig::new().with_top_k(Some(TOP_K));
+    let cfg = ExtractConfig::reference().with_top_k(Some(TOP_K));
     let images: Vec<Image> = ["left", "right"]
         .iter()
         .map(|s| Image::open(f.image_path(s), DEFAULT_MAX_PIXELS).unwrap())

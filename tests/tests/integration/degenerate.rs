@@ -74,7 +74,7 @@ fn assert_well_formed(f: &Features, width: usize, height: usize) {
 
 #[test]
 fn uniform_images_give_no_keypoints_with_a_reason() {
-    let (_, mut ex) = fixture_extractor(ExtractConfig::new());
+    let (_, mut ex) = fixture_extractor(ExtractConfig::reference());
     for value in [0u8, MID_GRAY, u8::MAX] {
         let px = vec![value; 160 * 120];
         let f = ex
@@ -92,7 +92,7 @@ fn uniform_images_give_no_keypoints_with_a_reason() {
 
 #[test]
 fn one_differing_pixel_is_not_uniform() {
-    let (_, mut ex) = fixture_extractor(ExtractConfig::new().with_top_k(Some(TOP_K)));
+    let (_, mut ex) = fixture_extractor(ExtractConfig::reference().with_top_k(Some(TOP_K)));
     let mut px = vec![MID_GRAY; 160 * 120];
     px[60 * 160 + 80] = 0;
     let f = ex
@@ -104,7 +104,7 @@ fn one_differing_pixel_is_not_uniform() {
 
 #[test]
 fn pure_noise_is_processed_normally_and_deterministically() {
-    let (_, mut ex) = fixture_extractor(ExtractConfig::new().with_top_k(Some(TOP_K)));
+    let (_, mut ex) = fixture_extractor(ExtractConfig::reference().with_top_k(Some(TOP_K)));
     let px = noise(160 * 120, 1);
     let view = ImageView::gray(&px, 160, 120).unwrap();
     let a = ex.extract(&view).unwrap();
@@ -115,7 +115,7 @@ fn pure_noise_is_processed_normally_and_deterministically() {
 
 #[test]
 fn images_below_one_cell_give_no_keypoints() {
-    let (_, mut ex) = fixture_extractor(ExtractConfig::new());
+    let (_, mut ex) = fixture_extractor(ExtractConfig::reference());
     for (w, h) in [
         (1, 1),
         (MIN_IMAGE_SIDE - 1, 100),
@@ -131,7 +131,7 @@ fn images_below_one_cell_give_no_keypoints() {
 
 #[test]
 fn tiny_images_are_padded_and_keep_keypoints_inside() {
-    let (f, mut ex) = fixture_extractor(ExtractConfig::new());
+    let (f, mut ex) = fixture_extractor(ExtractConfig::reference());
     let left = Image::open(f.image_path("left"), DEFAULT_MAX_PIXELS).unwrap();
     for (w, h) in [(8, 8), (31, 17), (17, 31)] {
         // A crop of the textured fixture image, so the network sees structure.
@@ -146,14 +146,14 @@ fn tiny_images_are_padded_and_keep_keypoints_inside() {
 #[test]
 fn extreme_aspect_ratios_fit_or_pad_without_tract_errors() {
     // With the fixed 128 x 160 fixture model: scaled into it (Fit) ...
-    let (_, mut ex) = fixture_extractor(ExtractConfig::new().with_resize(ResizeMode::Fit));
+    let (_, mut ex) = fixture_extractor(ExtractConfig::reference().with_resize(ResizeMode::Fit));
     for (w, h) in [(4096, 8), (8, 2048)] {
         let px = noise(w * h, 3);
         let f = ex.extract(&ImageView::gray(&px, w, h).unwrap()).unwrap();
         assert_well_formed(&f, w, h);
     }
     // ... or refused in Pad mode with the error that says how to fit it.
-    let (_, mut ex) = fixture_extractor(ExtractConfig::new());
+    let (_, mut ex) = fixture_extractor(ExtractConfig::reference());
     let px = noise(4096 * 8, 3);
     let err = ex
         .extract(&ImageView::gray(&px, 4096, 8).unwrap())
@@ -173,7 +173,7 @@ fn extreme_aspect_ratios_run_at_full_size_on_the_shipped_model() {
         return;
     }
     for (w, h) in [(4096, 8), (8, 2048)] {
-        let mut ex = shipped_extractor(w, h, ExtractConfig::new().with_top_k(Some(TOP_K)));
+        let mut ex = shipped_extractor(w, h, ExtractConfig::reference().with_top_k(Some(TOP_K)));
         let px = noise(w * h, 4);
         let f = ex.extract(&ImageView::gray(&px, w, h).unwrap()).unwrap();
         assert_well_formed(&f, w, h);

@@ -103,7 +103,7 @@ fn images_above_the_limit_are_rejected_before_decoding() {
         "{err}"
     );
     let img = Image::decode(&left_png(&f), DEFAULT_MAX_PIXELS).unwrap();
-    let cfg = ExtractConfig::new().with_max_pixels(limit);
+    let cfg = ExtractConfig::reference().with_max_pixels(limit);
     let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), cfg).unwrap();
     let err = ex.extract(&img).unwrap_err();
     assert!(matches!(err, Error::ImageTooLarge { .. }), "{err}");
@@ -143,7 +143,7 @@ fn short_buffers_and_strides_are_rejected() {
 fn an_image_larger_than_the_model_input_needs_resize_mode() {
     let f = Fixture::seeded();
     let big = Image::from_raw(vec![0; 200 * 100], 200, 100, PixelFormat::Gray8).unwrap();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::new()).unwrap();
+    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     let err = ex.extract(&big).unwrap_err();
     assert!(
         matches!(
@@ -156,7 +156,7 @@ fn an_image_larger_than_the_model_input_needs_resize_mode() {
         ),
         "{err}"
     );
-    let cfg = ExtractConfig::new().with_resize(ResizeMode::Fit);
+    let cfg = ExtractConfig::reference().with_resize(ResizeMode::Fit);
     let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), cfg).unwrap();
     assert!(ex.extract(&big).is_ok());
 }
@@ -165,7 +165,7 @@ fn an_image_larger_than_the_model_input_needs_resize_mode() {
 fn unsupported_pixel_formats_are_named() {
     let img = image::DynamicImage::ImageLuma16(image::ImageBuffer::new(4, 4));
     let f = Fixture::seeded();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::new()).unwrap();
+    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     let err = ex.extract(&img).unwrap_err();
     assert!(
         matches!(&err, Error::UnsupportedPixelFormat(s) if s.contains("L16")),
@@ -177,11 +177,11 @@ fn unsupported_pixel_formats_are_named() {
 fn out_of_range_settings_are_config_errors() {
     let f = Fixture::seeded();
     for cfg in [
-        ExtractConfig::new().with_threshold(f32::NAN),
-        ExtractConfig::new().with_threshold(1.5),
-        ExtractConfig::new().with_top_k(Some(0)),
-        ExtractConfig::new().with_nms_radius(1000),
-        ExtractConfig::new().with_max_pixels(0),
+        ExtractConfig::reference().with_threshold(f32::NAN),
+        ExtractConfig::reference().with_threshold(1.5),
+        ExtractConfig::reference().with_top_k(Some(0)),
+        ExtractConfig::reference().with_nms_radius(1000),
+        ExtractConfig::reference().with_max_pixels(0),
     ] {
         let err = Extractor::new(FixtureBackend::new(&f, "left"), cfg).unwrap_err();
         assert!(matches!(err, Error::Config { .. }), "{err}");

@@ -29,14 +29,14 @@ fn every_input_type_gives_the_same_features() {
     let f = Fixture::seeded();
     let img = left(&f);
     assert_eq!(img.format(), PixelFormat::Rgb8);
-    let reference = extract(&f, ExtractConfig::new(), &img.view());
+    let reference = extract(&f, ExtractConfig::reference(), &img.view());
     assert!(!reference.is_empty());
     let (w, h) = (img.width(), img.height());
 
     let rgb = image::RgbImage::from_raw(w as u32, h as u32, img.as_bytes().to_vec()).unwrap();
     let dynamic = image::DynamicImage::ImageRgb8(rgb.clone());
     let rgba = image::DynamicImage::ImageRgb8(rgb.clone()).to_rgba8();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::new()).unwrap();
+    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     assert_eq!(ex.extract(&rgb).unwrap().keypoints(), reference.keypoints());
     assert_eq!(
         ex.extract(&dynamic).unwrap().descriptors(),
@@ -56,7 +56,7 @@ fn every_input_type_gives_the_same_features() {
     }
     let view = ImageView::new(&padded, w, h, stride, PixelFormat::Rgb8).unwrap();
     assert_eq!(
-        extract(&f, ExtractConfig::new(), &view).descriptors(),
+        extract(&f, ExtractConfig::reference(), &view).descriptors(),
         reference.descriptors()
     );
 }
@@ -76,7 +76,7 @@ fn resize_mode_maps_keypoints_back_to_the_original_image() {
         }
     }
     let big = Image::from_raw(big, w * UPSCALE, h * UPSCALE, PixelFormat::Rgb8).unwrap();
-    let cfg = ExtractConfig::new().with_resize(ResizeMode::Fit);
+    let cfg = ExtractConfig::reference().with_resize(ResizeMode::Fit);
     let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), cfg).unwrap();
     let scaled = ex.extract(&big).unwrap();
     assert_eq!(
@@ -84,7 +84,7 @@ fn resize_mode_maps_keypoints_back_to_the_original_image() {
         0.0,
         "downscaled input equals the reference input"
     );
-    let reference = extract(&f, ExtractConfig::new(), &img.view());
+    let reference = extract(&f, ExtractConfig::reference(), &img.view());
     assert_eq!(scaled.len(), reference.len());
     let s = UPSCALE as f32;
     for (a, b) in scaled.keypoints().iter().zip(reference.keypoints()) {
@@ -116,7 +116,7 @@ fn one_extractor_per_thread_over_forked_models() {
             let f = f.clone();
             std::thread::spawn(move || {
                 let img = Image::open(f.image_path(side), DEFAULT_MAX_PIXELS).unwrap();
-                let mut ex = Extractor::new(model, ExtractConfig::new()).unwrap();
+                let mut ex = Extractor::new(model, ExtractConfig::reference()).unwrap();
                 (side, ex.extract(&img).unwrap())
             })
         })
@@ -142,10 +142,10 @@ fn one_extractor_per_thread_over_forked_models() {
 fn a_top_k_larger_than_the_image_keeps_every_keypoint_by_score() {
     let f = Fixture::seeded();
     let img = left(&f);
-    let all = extract(&f, ExtractConfig::new(), &img.view());
+    let all = extract(&f, ExtractConfig::reference(), &img.view());
     let huge = extract(
         &f,
-        ExtractConfig::new().with_top_k(Some(usize::MAX)),
+        ExtractConfig::reference().with_top_k(Some(usize::MAX)),
         &img.view(),
     );
     assert_eq!(huge.len(), all.len());

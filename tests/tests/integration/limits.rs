@@ -84,20 +84,20 @@ fn the_png_header_is_well_formed() {
 fn top_k_reports_how_many_keypoints_it_dropped() {
     let f = Fixture::seeded();
     let img = Image::open(f.image_path("left"), DEFAULT_MAX_PIXELS).unwrap();
-    let mut all = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::new()).unwrap();
+    let mut all = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     let every = all.extract(&img).unwrap();
     assert!(every.len() > SMALL_K);
     assert_eq!(every.detected(), every.len());
     assert!(!every.truncated());
 
-    let cfg = ExtractConfig::new().with_top_k(Some(SMALL_K));
+    let cfg = ExtractConfig::reference().with_top_k(Some(SMALL_K));
     let mut top = Extractor::new(FixtureBackend::new(&f, "left"), cfg).unwrap();
     let kept = top.extract(&img).unwrap();
     assert_eq!(kept.len(), SMALL_K);
     assert_eq!(kept.detected(), every.len());
     assert!(kept.truncated());
 
-    let cfg = ExtractConfig::new().with_top_k(Some(every.len() + 1));
+    let cfg = ExtractConfig::reference().with_top_k(Some(every.len() + 1));
     let mut roomy = Extractor::new(FixtureBackend::new(&f, "left"), cfg).unwrap();
     let all_kept = roomy.extract(&img).unwrap();
     assert_eq!(

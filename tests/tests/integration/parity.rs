@@ -42,7 +42,7 @@ fn image(f: &Fixture, side: &str) -> Image {
 
 fn parity_config(f: &Fixture) -> ExtractConfig {
     assert_eq!(f.manifest.nms_window, 5, "fixture NMS window");
-    ExtractConfig::new().with_threshold(f.manifest.detection_threshold)
+    ExtractConfig::reference().with_threshold(f.manifest.detection_threshold)
 }
 
 /// Reference keypoints of `side` as (x, y) pairs.

@@ -87,7 +87,7 @@ fn run_vo(align: bool) -> Run {
     let first = Image::open(&paths[0], DEFAULT_MAX_PIXELS).unwrap();
     let input = ModelConfig::for_image(first.width(), first.height());
     let model = Model::from_path(model_path(), input).unwrap();
-    let config = ExtractConfig::new()
+    let config = ExtractConfig::reference()
         .with_top_k(Some(TOP_K))
         .with_threshold(DETECTION_THRESHOLD);
     let extractor = Extractor::new(model, config).unwrap();
