@@ -77,6 +77,7 @@ pub mod features;
 pub mod geometry;
 pub mod image;
 pub mod image_view;
+pub mod isa;
 pub mod matcher;
 pub mod model;
 mod native;

@@ -132,8 +132,10 @@ impl Matcher {
     /// A matcher with `options`.
     ///
     /// # Errors
-    /// [`crate::Error::Config`] if an option is out of range (NaN).
+    /// [`crate::Error::Config`] if an option is out of range (NaN), or for a
+    /// bad `LIFTFEAT_ISA` ([`crate::isa::ISA_ENV`]).
     pub fn new(options: MatchOptions) -> Result<Self> {
+        crate::isa::apply_isa_env()?;
         let config = options.core();
         config.validate()?;
         Ok(Self {

@@ -177,12 +177,14 @@ impl Model {
     /// ([`Model::compile`]) whose input size is that of `config`.
     ///
     /// # Errors
+    /// [`Error::Config`] for a bad `LIFTFEAT_ISA` ([`crate::isa::ISA_ENV`]),
     /// [`Error::InputSize`] for a bad `config`, [`Error::ModelInvalid`] if the
     /// bytes are not an ONNX graph tract can run, [`Error::ModelShape`] if
     /// its input or outputs are not those of LiftFeat, [`Error::ThreadPool`]
     /// if the thread pool cannot be created.
     pub fn from_bytes(bytes: &[u8], config: ModelConfig) -> Result<Self> {
         config.validate()?;
+        crate::isa::apply_isa_env()?;
         let loaded = if compiled::is_compiled(bytes) {
             compiled::load(bytes, &config)?
         } else {

@@ -64,25 +64,43 @@ pub(crate) enum Isa {
 }
 
 impl Isa {
-    /// The best kernel family of this CPU, `None` where there is none.
+    /// The best kernel family of this CPU within the process's cap
+    /// ([`crate::isa::max_isa`], `LIFTFEAT_ISA`), `None` where there is none.
     pub fn detect() -> Option<Self> {
+        #[allow(unused_variables)]
+        let cap = crate::isa::max_isa();
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            use crate::isa::Isa as Cap;
+            if cap.allows(Cap::Avx512) && std::arch::is_x86_feature_detected!("avx512f") {
                 return Some(Self::Avx512);
             }
-            if std::arch::is_x86_feature_detected!("avx2")
+            if cap.allows(Cap::Avx2)
+                && std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
             {
                 return Some(Self::Avx2);
             }
         }
         #[cfg(target_arch = "aarch64")]
-        {
+        if cap.allows(crate::isa::Isa::Neon) {
             return Some(Self::Neon);
         }
         #[allow(unreachable_code)]
         None
+    }
+
+    /// The name of this family, as `LIFTFEAT_ISA` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx512 => "avx512",
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx2 => "avx2",
+            #[cfg(target_arch = "aarch64")]
+            Self::Neon => "neon",
+            Self::Scalar => "scalar",
+        }
     }
 
     /// Columns one tile covers; every map width must be a multiple of it.

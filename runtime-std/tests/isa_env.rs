@@ -1,0 +1,59 @@
+//! `LIFTFEAT_ISA` caps the native kernels: each name runs, anything else is
+//! refused in the variable's own name.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::Path;
+use std::process::Command;
+
+fn demo(side: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(format!(
+            "../tests/data/images/oakd_bedroom_chair_{side}_160x120.png"
+        ))
+        .to_str()
+        .unwrap()
+        .to_owned()
+}
+
+/// Runs `liftfeat match` on the demo pair with `LIFTFEAT_ISA=isa`.
+fn match_with(isa: &str) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
+        .args(["match", &demo("left"), &demo("right")])
+        .env("LIFTFEAT_ISA", isa)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The match count of a summary line such as "... 70 matches ...".
+fn matches_in(stdout: &str) -> usize {
+    let words: Vec<&str> = stdout.split_whitespace().collect();
+    let at = words
+        .iter()
+        .position(|w| w.starts_with("matches"))
+        .unwrap_or_else(|| panic!("no match count in {stdout}"));
+    words[at - 1].parse().unwrap()
+}
+
+#[test]
+fn every_isa_name_runs_and_finds_matches() {
+    for isa in ["scalar", "avx2", "avx512", "neon"] {
+        let (ok, stdout, stderr) = match_with(isa);
+        assert!(ok, "{isa}: {stdout}{stderr}");
+        assert!(matches_in(&stdout) > 0, "{isa}: {stdout}");
+    }
+}
+
+#[test]
+fn an_unknown_isa_is_refused_by_the_variables_name() {
+    let (ok, stdout, stderr) = match_with("sse9");
+    assert!(!ok, "{stdout}");
+    assert!(
+        stderr.contains("LIFTFEAT_ISA") && stderr.contains("avx512, avx2, neon, scalar"),
+        "{stderr}"
+    );
+}
