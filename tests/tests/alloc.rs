@@ -145,9 +145,11 @@ fn steady_state_extraction_and_matching_allocate_nothing() {
 
     let mut fa = Features::new();
     let mut fb = Features::new();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
+    let mut ex =
+        Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     ex.extract_into(&l, &mut fa).unwrap();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "right"), ExtractConfig::reference()).unwrap();
+    let mut ex =
+        Extractor::new(FixtureBackend::new(&f, "right"), ExtractConfig::reference()).unwrap();
     ex.extract_into(&r, &mut fb).unwrap();
     for precision in [Precision::F32, Precision::Int8] {
         let mut m = Matcher::new(MatchOptions::new().with_precision(precision)).unwrap();

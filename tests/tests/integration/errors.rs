@@ -143,7 +143,8 @@ fn short_buffers_and_strides_are_rejected() {
 fn an_image_larger_than_the_model_input_needs_resize_mode() {
     let f = Fixture::seeded();
     let big = Image::from_raw(vec![0; 200 * 100], 200, 100, PixelFormat::Gray8).unwrap();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
+    let mut ex =
+        Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     let err = ex.extract(&big).unwrap_err();
     assert!(
         matches!(
@@ -165,7 +166,8 @@ fn an_image_larger_than_the_model_input_needs_resize_mode() {
 fn unsupported_pixel_formats_are_named() {
     let img = image::DynamicImage::ImageLuma16(image::ImageBuffer::new(4, 4));
     let f = Fixture::seeded();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
+    let mut ex =
+        Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     let err = ex.extract(&img).unwrap_err();
     assert!(
         matches!(&err, Error::UnsupportedPixelFormat(s) if s.contains("L16")),

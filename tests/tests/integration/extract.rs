@@ -36,7 +36,8 @@ fn every_input_type_gives_the_same_features() {
     let rgb = image::RgbImage::from_raw(w as u32, h as u32, img.as_bytes().to_vec()).unwrap();
     let dynamic = image::DynamicImage::ImageRgb8(rgb.clone());
     let rgba = image::DynamicImage::ImageRgb8(rgb.clone()).to_rgba8();
-    let mut ex = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
+    let mut ex =
+        Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     assert_eq!(ex.extract(&rgb).unwrap().keypoints(), reference.keypoints());
     assert_eq!(
         ex.extract(&dynamic).unwrap().descriptors(),

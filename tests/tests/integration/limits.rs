@@ -84,7 +84,8 @@ fn the_png_header_is_well_formed() {
 fn top_k_reports_how_many_keypoints_it_dropped() {
     let f = Fixture::seeded();
     let img = Image::open(f.image_path("left"), DEFAULT_MAX_PIXELS).unwrap();
-    let mut all = Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
+    let mut all =
+        Extractor::new(FixtureBackend::new(&f, "left"), ExtractConfig::reference()).unwrap();
     let every = all.extract(&img).unwrap();
     assert!(every.len() > SMALL_K);
     assert_eq!(every.detected(), every.len());
