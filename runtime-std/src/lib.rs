@@ -86,6 +86,12 @@ pub mod preprocess;
 pub mod to_view;
 pub mod vo;
 
+/// The Rust example of the repository's README, run as a doc test so that
+/// it cannot drift from the library.
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+struct ReadmeDoctests;
+
 pub use board::{install_host_tract_settings, BoardError, BoardProfile, HostCpu, ModelPrecision};
 #[cfg(feature = "embedded-model")]
 pub use embedded::{verify_embedded_model, EMBEDDED_MODEL, EMBEDDED_MODEL_SHA256};
