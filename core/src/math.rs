@@ -5,7 +5,7 @@
 //! - `exp` is micromath's; measured max relative error 2.4e-3 on softmax
 //!   scores (see the `detect_math_effect` test and the crate README);
 //! - `sqrt` starts from micromath's estimate (measured up to about 6 % off)
-//!   and is refined with [`SQRT_NEWTON_STEPS`] Newton steps, each of which
+//!   and is refined with `SQRT_NEWTON_STEPS` (3) Newton steps, each of which
 //!   squares the relative error (6e-2, 2e-3, 2e-6, then f32 rounding), so the
 //!   result is within a few ulp of the exact root (tested in `tests/math.rs`).
 
