@@ -1,5 +1,8 @@
 //! Owned 8-bit images decoded from PNG, JPEG or PNM, with a pixel limit that
-//! is checked before any pixel is decoded.
+//! is checked before any pixel is decoded, and truncated JPEG and PNG files
+//! refused (their decoders would fill the missing rows).
+
+mod complete;
 
 use std::io::Cursor;
 use std::path::Path;
@@ -28,7 +31,8 @@ impl Image {
     ///
     /// # Errors
     /// [`Error::ImageRead`] if the file cannot be read, [`Error::ImageDecode`]
-    /// if it is not a valid image, [`Error::EmptyImage`] or
+    /// if it is not a valid image or a JPEG or PNG file is truncated (no
+    /// end-of-image marker, no `IEND` chunk), [`Error::EmptyImage`] or
     /// [`Error::ImageTooLarge`] for its size (checked from the header, before decoding).
     pub fn open(path: impl AsRef<Path>, max_pixels: usize) -> Result<Self> {
         let path = path.as_ref();
@@ -63,12 +67,15 @@ impl Image {
             path: None,
             reason: e.to_string(),
         };
-        let (w, h) = reader()
-            .map_err(io_err)?
-            .into_dimensions()
-            .map_err(decode_err)?;
+        let guessed = reader().map_err(io_err)?;
+        let format = guessed.format();
+        let (w, h) = guessed.into_dimensions().map_err(decode_err)?;
         let (width, height) = (w as usize, h as usize);
         check_size(width, height, max_pixels)?;
+        if let Some(format) = format {
+            complete::check_complete(bytes, format)
+                .map_err(|reason| Error::ImageDecode { path: None, reason })?;
+        }
         let mut limits = image::Limits::default();
         limits.max_image_width = Some(w);
         limits.max_image_height = Some(h);
