@@ -11,7 +11,7 @@ use liftfeat::{Features, Image, MatchOptions, Matcher, Matches, PixelFormat};
 use liftfeat_core::quant::quantize;
 use serde::Serialize;
 
-use super::{matcher, ms, CliError, CommonArgs};
+use super::{check_size_flag, matcher, ms, CliError, CommonArgs};
 
 /// Shift of the second image against the first, in pixels (x, y).
 const SHIFT: (usize, usize) = (7, 3);
@@ -237,7 +237,10 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             let img = c.open(path)?;
             (img.clone(), img)
         }
-        None => (texture(w, h, 0, 0)?, texture(w, h, SHIFT.0, SHIFT.1)?),
+        None => {
+            check_size_flag("--size", (w, h), c.max_pixels, Some("--max-pixels"))?;
+            (texture(w, h, 0, 0)?, texture(w, h, SHIFT.0, SHIFT.1)?)
+        }
     };
     let (w, h) = (a.width(), a.height());
     let bytes = c.model_bytes()?;

@@ -3,7 +3,7 @@
 
 use liftfeat::{BoardProfile, ModelPrecision};
 
-use super::{CliError, CommonArgs, DEFAULT_TOP_K};
+use super::{CliError, CommonArgs, ModelArgs, DEFAULT_TOP_K};
 
 /// Keyword of `--cores` that turns the board's pinning off.
 const NO_CORES: &str = "none";
@@ -38,12 +38,13 @@ pub(super) fn parse_cores(s: &str) -> Result<CoreList, String> {
     Ok(CoreList(cores))
 }
 
-impl CommonArgs {
-    /// Reads `--board`, applies the explicit flags over it, prints the
+impl ModelArgs {
+    /// Reads `--board`, applies the explicit flags (and `--top-k`, where the
+    /// subcommand has it) over it, prints the
     /// settings in force on stderr and installs them (tract settings, pinned
     /// pool, calling thread). Without `--board`, installs the host CPU's
     /// tract settings ([`liftfeat::install_host_tract_settings`]).
-    pub(super) fn apply_board(&mut self) -> Result<(), CliError> {
+    pub(super) fn apply_board(&mut self, top_k: Option<usize>) -> Result<(), CliError> {
         let Some(name) = &self.board else {
             for (knob, value) in liftfeat::install_host_tract_settings()? {
                 eprintln!(
@@ -53,13 +54,13 @@ impl CommonArgs {
             return Ok(());
         };
         let mut profile = BoardProfile::by_name(name)?;
-        if let Some(threads) = self.threads {
-            profile.threads = threads.max(1);
+        if self.threads.is_some() {
+            profile.threads = self.threads();
         }
         if let Some(CoreList(cores)) = &self.cores {
             profile.cores.clone_from(cores);
         }
-        if let Some(top_k) = self.top_k.filter(|&k| k > 0) {
+        if let Some(top_k) = top_k.filter(|&k| k > 0) {
             profile.top_k = top_k;
         }
         if profile.model == ModelPrecision::Int8 && self.model.is_none() {
@@ -74,25 +75,45 @@ impl CommonArgs {
         Ok(())
     }
 
+    /// Threads of the network: `--threads` (at most the cores available),
+    /// the board's, or 1.
+    pub(super) fn threads(&self) -> usize {
+        match (self.threads, &self.profile) {
+            (Some(t), _) => t.clamp(1, available_cores()),
+            (None, Some(p)) => p.threads,
+            (None, None) => 1,
+        }
+    }
+
+    /// Prints a note on stderr when `--threads` asks for more threads than
+    /// there are cores (they are clamped to the cores, [`Self::threads`]).
+    pub(super) fn note_thread_clamp(&self) {
+        if let Some(asked) = self.threads.filter(|&t| t > available_cores()) {
+            eprintln!(
+                "note: --threads {asked} is more than the {} cores available; using {}",
+                available_cores(),
+                self.threads()
+            );
+        }
+    }
+}
+
+impl CommonArgs {
     /// Keypoints kept per image: `--top-k`, the board's, or the default
     /// (`None`: every keypoint, the parity mode of `--top-k 0`).
     pub(super) fn top_k(&self) -> Option<usize> {
-        match (self.top_k, &self.profile) {
+        match (self.top_k, &self.net.profile) {
             (Some(0), _) => None,
             (Some(k), _) => Some(k),
             (None, Some(p)) => Some(p.top_k),
             (None, None) => Some(DEFAULT_TOP_K),
         }
     }
+}
 
-    /// Threads of the network: `--threads`, the board's, or 1.
-    pub(super) fn threads(&self) -> usize {
-        match (self.threads, &self.profile) {
-            (Some(t), _) => t.max(1),
-            (None, Some(p)) => p.threads,
-            (None, None) => 1,
-        }
-    }
+/// Cores this process may run on (1 when unknown).
+pub(super) fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
 }
 
 #[cfg(test)]

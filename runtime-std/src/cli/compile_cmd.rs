@@ -4,32 +4,34 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use liftfeat::{Model, ModelConfig};
+use liftfeat::{Model, ModelConfig, DEFAULT_MAX_PIXELS};
 
 use super::bench_cmd::parse_size;
-use super::{output, CliError, CommonArgs};
+use super::{check_size_flag, output, CliError, ModelArgs};
 
 /// Arguments of `liftfeat compile`.
 #[derive(Args, Debug)]
 pub struct CompileArgs {
     /// Image size WIDTHxHEIGHT the compiled model runs at (each side padded
-    /// up to a multiple of 32, as for any image).
+    /// up to a multiple of 32, as for any image); at most the default
+    /// `--max-pixels` of the other commands.
     #[arg(long, value_parser = parse_size)]
     size: (usize, usize),
     /// Where to write the compiled model.
     #[arg(long, value_name = "PATH")]
     out: PathBuf,
     #[command(flatten)]
-    pub(super) common: CommonArgs,
+    pub(super) net: ModelArgs,
 }
 
 /// Compiles `--model` (or the embedded model) and writes it to `--out`.
 pub fn run(args: &CompileArgs) -> Result<(), CliError> {
     let (width, height) = args.size;
+    check_size_flag("--size", (width, height), DEFAULT_MAX_PIXELS, None)?;
     let config = args
-        .common
+        .net
         .with_native_choices(ModelConfig::for_image(width, height));
-    let compiled = Model::compile(&args.common.model_bytes()?, config)?;
+    let compiled = Model::compile(&args.net.model_bytes()?, config)?;
     output::write(&args.out, &compiled)?;
     println!(
         "wrote {} ({} bytes): input {}x{}; load it with --model",

@@ -34,10 +34,7 @@ impl<'a> Extractors<'a> {
     /// The features of `image`, from an extractor for its size.
     pub fn extract(&mut self, image: &Image, out: &mut Features) -> Result<(), CliError> {
         let (w, h) = (image.width(), image.height());
-        let run_at = match self.max_side {
-            Some(side) if w.max(h) > side => liftfeat::scaled_to_longest_side(w, h, side),
-            _ => self.common.upscaled(w, h)?,
-        };
+        let run_at = self.common.run_size(w, h, self.max_side)?;
         let resize = if run_at == (w, h) {
             ResizeMode::Pad
         } else {

@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod board_args;
+mod checkpoint;
 mod compile_cmd;
 mod eval_cmd;
 mod extract_cmd;
@@ -16,7 +17,7 @@ mod plot;
 mod vo_cmd;
 
 use std::borrow::Cow;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand};
@@ -27,9 +28,19 @@ use liftfeat::{
 
 /// Keypoints kept per image unless `--top-k` says otherwise (the paper's evaluations).
 const DEFAULT_TOP_K: usize = 4096;
-/// Largest `--min-side`, pixels: a sanity bound; `--max-pixels` still applies
-/// to the scaled image.
-const MAX_MIN_SIDE: i64 = 16_384;
+/// Largest `--min-side` and `--max-side`, pixels: a sanity bound;
+/// `--max-pixels` still applies to the scaled image.
+const MAX_SIDE_FLAG: i64 = 16_384;
+/// Default `--max-side`: images with a longer side are scaled down to it.
+/// Measured on a 4800 x 3600 upscale of a committed image (BENCHMARKS.md,
+/// "Large images"): 1600 keeps the matches of the full size at a fraction
+/// of its time and memory.
+pub(super) const DEFAULT_MAX_SIDE: usize = 1600;
+/// Default `--max-pixels`: 8192 x 6144 (50 megapixels).
+const DEFAULT_DECODE_MAX_PIXELS: usize = 8192 * 6144;
+/// Largest network input, in pixels: at about 250 bytes per input pixel
+/// (BENCHMARKS.md, peak memory) 4096 x 4096 peaks near 4 GiB.
+const MAX_NETWORK_PIXELS: usize = DEFAULT_MAX_PIXELS;
 /// Milliseconds per second, for printing durations.
 const MS_PER_S: f64 = 1e3;
 
@@ -57,22 +68,15 @@ enum Command {
     Compile(compile_cmd::CompileArgs),
 }
 
-/// Options shared by every subcommand.
+/// How the network is loaded and run: every subcommand takes these.
 #[derive(Args, Debug, Clone)]
-pub struct CommonArgs {
+pub struct ModelArgs {
     /// ONNX model (or one compiled by `liftfeat compile`) to use instead of
     /// the embedded default.
     #[arg(long, value_name = "PATH")]
     model: Option<PathBuf>,
-    /// Keypoints kept per image, best first; 0 keeps every keypoint above the
-    /// threshold in row-major order (the reference "parity" mode)
-    /// [default: 4096, or the board's].
-    #[arg(long)]
-    top_k: Option<usize>,
-    /// Detection threshold on the keypoint score.
-    #[arg(long, default_value_t = liftfeat::DEFAULT_THRESHOLD)]
-    threshold: f32,
-    /// Threads for the network's matrix products [default: 1, or the board's].
+    /// Threads for the network's matrix products; more than the cores
+    /// available are clamped to them, with a note [default: 1, or the board's].
     #[arg(long)]
     threads: Option<usize>,
     /// Board profile (boards/NAME.toml): its threads, core pinning, largest
@@ -82,15 +86,6 @@ pub struct CommonArgs {
     /// Cores to pin the board's threads to, e.g. 4-7 or 0,2; `none`: no pinning.
     #[arg(long, value_name = "LIST", requires = "board", value_parser = board_args::parse_cores)]
     cores: Option<board_args::CoreList>,
-    /// Largest accepted image, in pixels.
-    #[arg(long, default_value_t = DEFAULT_MAX_PIXELS)]
-    max_pixels: usize,
-    /// Scale smaller images up (bilinear) so their longest side is at least
-    /// N pixels; keypoints stay in original pixels. Small images (the
-    /// 256-px pairs of the model card) give more, and better placed,
-    /// keypoints at 512 (runtime-std/models/MODEL.md, "Session 25").
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=MAX_MIN_SIDE))]
-    min_side: Option<u32>,
     /// Leave the network's first stages to tract instead of liftfeat's
     /// SIMD kernels (the native stem; same outputs up to rounding).
     #[arg(long)]
@@ -102,6 +97,39 @@ pub struct CommonArgs {
     /// The board profile in force, set by `apply_board`.
     #[arg(skip)]
     profile: Option<BoardProfile>,
+}
+
+/// Options of the subcommands that detect keypoints in images (all but
+/// `compile`).
+#[derive(Args, Debug, Clone)]
+pub struct CommonArgs {
+    #[command(flatten)]
+    net: ModelArgs,
+    /// Keypoints kept per image, best first; 0 keeps every keypoint above the
+    /// threshold in row-major order (the reference "parity" mode, which also
+    /// turns the default `--max-side` off) [default: 4096, or the board's].
+    #[arg(long)]
+    top_k: Option<usize>,
+    /// Detection threshold on the keypoint score, in [0, 1).
+    #[arg(long, default_value_t = liftfeat::DEFAULT_THRESHOLD, value_parser = parse_threshold)]
+    threshold: f32,
+    /// Largest image decoded, in pixels: a safety limit checked from the
+    /// file's header before decoding (the default accepts a 48-megapixel
+    /// photo; decoding may take up to 8 bytes per pixel).
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_DECODE_MAX_PIXELS, value_parser = parse_max_pixels)]
+    max_pixels: usize,
+    /// Scale smaller images up (bilinear) so their longest side is at least
+    /// N pixels; keypoints stay in original pixels. Small images (the
+    /// 256-px pairs of the model card) give more, and better placed,
+    /// keypoints at 512 (runtime-std/models/MODEL.md).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=MAX_SIDE_FLAG))]
+    min_side: Option<u32>,
+    /// Scale larger images down (bilinear) so their longest side is at most
+    /// N pixels; keypoints stay in original pixels; 0 runs every image at its
+    /// own size. Off in parity mode (`--top-k 0`) and for `eval` unless given
+    /// (the MegaDepth-1500 protocol uses 1200) [default: 1600].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=MAX_SIDE_FLAG))]
+    max_side: Option<u32>,
 }
 
 /// Errors of the command-line tool.
@@ -129,7 +157,7 @@ pub enum CliError {
 /// Parses the arguments and runs the subcommand.
 pub fn run() -> Result<(), CliError> {
     let mut command = Cli::parse().command;
-    command.common_mut().apply_board()?;
+    command.setup()?;
     match command {
         Command::Match(a) => match_cmd::run(&a),
         Command::Extract(a) => extract_cmd::run(&a),
@@ -141,26 +169,97 @@ pub fn run() -> Result<(), CliError> {
 }
 
 impl Command {
-    /// The options every subcommand shares.
-    fn common_mut(&mut self) -> &mut CommonArgs {
-        match self {
+    /// Checks the size flags, installs the board profile (or the host's
+    /// settings) and notes clamped threads.
+    fn setup(&mut self) -> Result<(), CliError> {
+        let common = match self {
             Command::Match(a) => &mut a.common,
             Command::Extract(a) => &mut a.common,
             Command::Bench(a) => &mut a.common,
             Command::Eval(a) => eval_cmd::common_mut(a),
             Command::Vo(a) => &mut a.common,
-            Command::Compile(a) => &mut a.common,
+            Command::Compile(a) => {
+                a.net.apply_board(None)?;
+                a.net.note_thread_clamp();
+                return Ok(());
+            }
+        };
+        common.check_sides()?;
+        let top_k = common.top_k;
+        common.net.apply_board(top_k)?;
+        common.net.note_thread_clamp();
+        Ok(())
+    }
+}
+
+impl ModelArgs {
+    /// The ONNX bytes: `--model` or the embedded default.
+    ///
+    /// # Errors
+    /// The library's read errors, and [`CliError::Usage`] with the export
+    /// command for a PyTorch checkpoint.
+    fn model_bytes(&self) -> Result<Cow<'static, [u8]>, CliError> {
+        match &self.model {
+            Some(path) => {
+                let bytes = liftfeat::model::integrity::read_verified(path)?;
+                checkpoint::refuse_checkpoint(path, &bytes)?;
+                Ok(Cow::Owned(bytes))
+            }
+            None => embedded_model(),
         }
+    }
+
+    /// `config` with the `--no-native-stem` and `--no-native-normals`
+    /// choices.
+    fn with_native_choices(&self, config: ModelConfig) -> ModelConfig {
+        config
+            .with_native_stem(!self.no_native_stem)
+            .with_native_normals(!self.no_native_normals)
     }
 }
 
 impl CommonArgs {
     /// The ONNX bytes: `--model` or the embedded default.
     fn model_bytes(&self) -> Result<Cow<'static, [u8]>, CliError> {
-        match &self.model {
-            Some(path) => Ok(Cow::Owned(liftfeat::model::integrity::read_verified(path)?)),
-            None => embedded_model(),
+        self.net.model_bytes()
+    }
+
+    /// Threads of the network (see [`ModelArgs::threads`]).
+    fn threads(&self) -> usize {
+        self.net.threads()
+    }
+
+    /// `config` with the native-kernel choices.
+    fn with_native_choices(&self, config: ModelConfig) -> ModelConfig {
+        self.net.with_native_choices(config)
+    }
+
+    /// Refuses `--min-side` above an explicit `--max-side`.
+    fn check_sides(&self) -> Result<(), CliError> {
+        if let (Some(min), Some(max)) = (self.min_side, self.max_side.filter(|&m| m > 0)) {
+            if min > max {
+                return Err(CliError::Usage(format!(
+                    "--min-side {min} is above --max-side {max}"
+                )));
+            }
         }
+        Ok(())
+    }
+
+    /// The `--max-side` in force: the flag (0: none), else none in parity
+    /// mode, else [`DEFAULT_MAX_SIDE`] (or `--min-side` when larger).
+    fn max_side(&self) -> Option<usize> {
+        match self.max_side {
+            Some(0) => None,
+            Some(n) => Some(n as usize),
+            None if self.top_k().is_none() => None,
+            None => Some(DEFAULT_MAX_SIDE.max(self.min_side.map_or(0, |m| m as usize))),
+        }
+    }
+
+    /// `--max-side` only when given (the `eval` rule; 0: none).
+    fn explicit_max_side(&self) -> Option<usize> {
+        self.max_side.filter(|&n| n > 0).map(|n| n as usize)
     }
 
     /// The extractor settings.
@@ -172,20 +271,19 @@ impl CommonArgs {
     }
 
     /// Model input and resize mode for `width x height` images: their size
-    /// padded to multiples of 32, as the reference pads; with `--min-side`,
-    /// scaled up first if smaller; with `--board`, scaled down if larger than
-    /// the board's input.
+    /// padded to multiples of 32, as the reference pads; scaled up first by
+    /// `--min-side` or down by `--max-side` ([`Self::run_size`]); with
+    /// `--board`, scaled down if larger than the board's input.
     ///
     /// # Errors
-    /// [`CliError::Usage`] if `--min-side` would scale the image above
-    /// `--max-pixels`.
+    /// As [`Self::run_size`].
     fn input_for(
         &self,
         width: usize,
         height: usize,
     ) -> Result<(ModelConfig, ResizeMode), CliError> {
-        let (w, h) = self.upscaled(width, height)?;
-        let (config, resize) = match &self.profile {
+        let (w, h) = self.run_size(width, height, self.max_side())?;
+        let (config, resize) = match &self.net.profile {
             // The board's threads are tract's default pool (installed).
             Some(p) => p.input_for(w, h),
             None => (
@@ -199,6 +297,34 @@ impl CommonArgs {
             ResizeMode::Fit
         };
         Ok((self.with_native_choices(config), resize))
+    }
+
+    /// The size a `width x height` image runs at: scaled down to
+    /// `max_side` when longer, else scaled up by `--min-side` when shorter,
+    /// else unchanged.
+    ///
+    /// # Errors
+    /// [`CliError::Usage`] if the scaled image is above `--max-pixels`, or
+    /// the network input above [`MAX_NETWORK_PIXELS`].
+    fn run_size(
+        &self,
+        width: usize,
+        height: usize,
+        max_side: Option<usize>,
+    ) -> Result<(usize, usize), CliError> {
+        let (w, h) = match max_side {
+            Some(side) if width.max(height) > side => {
+                liftfeat::scaled_to_longest_side(width, height, side)
+            }
+            _ => self.upscaled(width, height)?,
+        };
+        if w.saturating_mul(h) > MAX_NETWORK_PIXELS {
+            return Err(CliError::Usage(format!(
+                "the network would run at {w}x{h}, above its limit of {MAX_NETWORK_PIXELS} \
+                 pixels (about 4 GiB): lower --max-side (default {DEFAULT_MAX_SIDE})"
+            )));
+        }
+        Ok((w, h))
     }
 
     /// The size `--min-side` runs a `width x height` image at (unchanged
@@ -223,14 +349,6 @@ impl CommonArgs {
         Ok((w, h))
     }
 
-    /// `config` with the `--no-native-stem` and `--no-native-normals`
-    /// choices.
-    fn with_native_choices(&self, config: ModelConfig) -> ModelConfig {
-        config
-            .with_native_stem(!self.no_native_stem)
-            .with_native_normals(!self.no_native_normals)
-    }
-
     /// An extractor for images of `width x height` (see [`Self::input_for`]).
     fn extractor(&self, bytes: &[u8], width: usize, height: usize) -> Result<Extractor, CliError> {
         let (config, resize) = self.input_for(width, height)?;
@@ -241,9 +359,21 @@ impl CommonArgs {
         )?)
     }
 
-    /// Reads an image with this command's pixel limit.
-    fn open(&self, path: &PathBuf) -> Result<Image, CliError> {
-        Ok(Image::open(path, self.max_pixels)?)
+    /// Reads an image with this command's pixel limit, naming `--max-pixels`
+    /// when the image is above it.
+    fn open(&self, path: &Path) -> Result<Image, CliError> {
+        Image::open(path, self.max_pixels).map_err(|e| match e {
+            Error::ImageTooLarge {
+                width,
+                height,
+                limit,
+            } => CliError::Usage(format!(
+                "{} is {width}x{height}, more than --max-pixels {limit}: raise --max-pixels \
+                 to accept it",
+                path.display()
+            )),
+            other => other.into(),
+        })
     }
 }
 
@@ -295,6 +425,26 @@ impl From<ScoringArg> for liftfeat::geometry::Scoring {
     }
 }
 
+/// `--threshold`: a finite number in `[0, 1)`.
+fn parse_threshold(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if (0.0..1.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!(
+            "the threshold must be a number in [0, 1), found {v}"
+        )),
+        Err(e) => Err(format!("`{s}`: {e}")),
+    }
+}
+
+/// `--max-pixels`: a whole number of at least 1.
+fn parse_max_pixels(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(v) if v >= 1 => Ok(v),
+        Ok(_) => Err("the limit must be at least 1 pixel".into()),
+        Err(e) => Err(format!("`{s}`: {e}")),
+    }
+}
+
 /// A finite, positive pixel threshold.
 pub(super) fn parse_pixels(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
@@ -315,6 +465,24 @@ fn keypoint_count(f: &Features) -> String {
         format!("0 keypoints ({reason})")
     } else {
         format!("{} keypoints", f.len())
+    }
+}
+
+/// Refuses a `width x height` size given by `flag` above `max_pixels`,
+/// before anything of that size is allocated; `limit_flag` is the flag that
+/// sets the limit, when there is one.
+fn check_size_flag(
+    flag: &str,
+    (width, height): (usize, usize),
+    max_pixels: usize,
+    limit_flag: Option<&str>,
+) -> Result<(), CliError> {
+    match width.checked_mul(height) {
+        Some(n) if n <= max_pixels => Ok(()),
+        _ => Err(CliError::Usage(format!(
+            "{flag} {width}x{height} is above the limit of {max_pixels} pixels{}",
+            limit_flag.map_or(String::new(), |f| format!(" (raise {f} to accept it)"))
+        ))),
     }
 }
 

@@ -131,7 +131,7 @@ pub(super) fn run(args: &HpatchesArgs) -> Result<(), CliError> {
         )));
     }
     let bytes = c.model_bytes()?;
-    let mut extractors = Extractors::new(c, &bytes, None);
+    let mut extractors = Extractors::new(c, &bytes, c.explicit_max_side());
     let mut m = matcher(args.report.int8, c.threads())?;
     let robust = RobustConfig::homography();
     let (mut f1, mut fk) = (Features::new(), Features::new());

@@ -27,10 +27,6 @@ pub(super) struct PairsArgs {
     /// Folder the image paths are relative to (default: the file's folder).
     #[arg(long, value_name = "DIR")]
     root: Option<PathBuf>,
-    /// Scale images down so their longest side is at most N pixels (the
-    /// MegaDepth-1500 protocol uses 1200); keypoints stay in original pixels.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
-    max_side: Option<u32>,
     /// Epipolar (Sampson) inlier threshold of the essential matrix, in pixels.
     #[arg(long, value_name = "PX", default_value_t = ESSENTIAL_THRESHOLD_PX, value_parser = crate::cli::parse_pixels)]
     epipolar_px: f64,
@@ -130,16 +126,8 @@ pub(super) fn run(args: &PairsArgs) -> Result<(), CliError> {
             p.rot1
         )));
     }
-    if let (Some(min), Some(max)) = (c.min_side, args.max_side) {
-        if min > max {
-            return Err(CliError::Usage(format!(
-                "--min-side {min} is above --max-side {max}"
-            )));
-        }
-    }
     let bytes = c.model_bytes()?;
-    let max_side = args.max_side.map(|s| s as usize);
-    let mut extractors = Extractors::new(c, &bytes, max_side);
+    let mut extractors = Extractors::new(c, &bytes, c.explicit_max_side());
     let mut m = matcher(args.report.int8, c.threads())?;
     let robust = RobustConfig::essential()
         .with_threshold_px(args.epipolar_px)
@@ -263,7 +251,7 @@ pub(super) fn run(args: &PairsArgs) -> Result<(), CliError> {
             top_k: c.top_k().unwrap_or(0),
             int8: args.report.int8,
             min_side: c.min_side,
-            max_side: args.max_side,
+            max_side: c.max_side,
             epipolar_px: args.epipolar_px,
             scoring: args.scoring,
             align: args.align,
