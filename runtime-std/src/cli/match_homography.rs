@@ -5,8 +5,10 @@ use liftfeat::geometry::{self, AlignConfig, Mat3, RobustConfig};
 use liftfeat::{Features, ImageView, Matches};
 use serde::Serialize;
 
+use super::trust;
+
 /// Rounds of guided alignment: the second starts from the first's sharper
-/// estimate (MODEL.md, "Session 19": 0.78 -> 0.81 at 3 px on the synthetic pairs).
+/// estimate (MODEL.md: 0.78 -> 0.81 at 3 px on the synthetic pairs).
 const ALIGN_ROUNDS: usize = 2;
 
 /// The homography estimated from a match set, as printed and written to JSON.
@@ -21,11 +23,21 @@ pub struct HomographyReport {
     align: bool,
     /// Whether the returned `h` is the aligned one.
     aligned: bool,
-    /// Why there is no estimate, or why alignment kept the first one.
+    /// Whether the estimate passes the trust thresholds
+    /// ([`trust::MIN_TRUSTED_INLIERS`], [`trust::MIN_TRUSTED_INLIER_RATIO`]);
+    /// false when there is none.
+    reliable: bool,
+    /// Why there is no estimate, why it is unreliable, or why alignment
+    /// kept the first one.
     note: Option<String>,
 }
 
 impl HomographyReport {
+    /// `inliers[k]`: match `k` is an inlier, when there is an estimate.
+    pub fn inliers(&self) -> Option<&[bool]> {
+        self.h.as_ref().map(|_| self.inliers.as_slice())
+    }
+
     /// Number of inliers.
     pub fn inlier_count(&self) -> usize {
         self.inliers.iter().filter(|&&i| i).count()
@@ -80,6 +92,7 @@ pub fn estimate(
         inliers: vec![false; p0.len()],
         align,
         aligned: false,
+        reliable: false,
         note: None,
     };
     let first = match geometry::estimate_homography(&p0, &p1, &robust) {
@@ -115,5 +128,13 @@ pub fn estimate(
     }
     report.h = Some(best.h);
     report.inliers = best.inliers;
+    let unreliable = trust::unreliable_note("homography", report.inlier_count(), p0.len());
+    report.reliable = unreliable.is_none();
+    if let Some(note) = unreliable {
+        report.note = Some(match report.note.take() {
+            Some(first) => format!("{note}; {first}"),
+            None => note,
+        });
+    }
     report
 }
