@@ -7,7 +7,7 @@ use clap::Args;
 use liftfeat::{Model, ModelConfig, DEFAULT_MAX_PIXELS};
 
 use super::bench_cmd::parse_size;
-use super::{check_size_flag, output, CliError, ModelArgs};
+use super::{check_size_flag, output, paths, CliError, ModelArgs};
 
 /// Arguments of `liftfeat compile`.
 #[derive(Args, Debug)]
@@ -28,6 +28,7 @@ pub struct CompileArgs {
 pub fn run(args: &CompileArgs) -> Result<(), CliError> {
     let (width, height) = args.size;
     check_size_flag("--size", (width, height), DEFAULT_MAX_PIXELS, None)?;
+    paths::check_output("--out", &args.out)?;
     let config = args
         .net
         .with_native_choices(ModelConfig::for_image(width, height));

@@ -1,4 +1,5 @@
-//! An RGB framebuffer that embedded-graphics draws on and that saves as PNG.
+//! An RGB framebuffer that embedded-graphics draws on and that saves as PNG
+//! or JPEG.
 
 use std::convert::Infallible;
 use std::path::Path;
@@ -9,7 +10,7 @@ use embedded_graphics::prelude::{OriginDimensions, Pixel, Size};
 
 use liftfeat::{ImageView, PixelFormat};
 
-use super::CliError;
+use super::{paths, CliError};
 
 /// Bytes per RGB pixel.
 const RGB: usize = 3;
@@ -60,8 +61,13 @@ impl Framebuffer {
         &self.data
     }
 
-    /// Saves as PNG.
-    pub fn save_png(&self, path: &Path) -> Result<(), CliError> {
+    /// Saves as PNG or JPEG, following the extension of `path`.
+    ///
+    /// # Errors
+    /// [`CliError::Usage`] for another extension, [`CliError::Write`] if the
+    /// file cannot be written.
+    pub fn save(&self, path: &Path) -> Result<(), CliError> {
+        let format = paths::picture_format("output", path)?;
         let write = |reason: String| CliError::Write {
             path: path.to_path_buf(),
             reason,
@@ -69,8 +75,8 @@ impl Framebuffer {
         let img =
             image::RgbImage::from_raw(self.width as u32, self.height as u32, self.data.clone())
                 .ok_or_else(|| write("framebuffer size mismatch".into()))?;
-        img.save_with_format(path, image::ImageFormat::Png)
-            .map_err(|e| write(format!("cannot write PNG: {e}")))
+        img.save_with_format(path, format)
+            .map_err(|e| write(format!("cannot write the picture: {e}")))
     }
 }
 

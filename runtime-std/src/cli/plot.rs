@@ -152,7 +152,7 @@ fn tick_label(v: f64) -> String {
 pub fn save_chart(chart: &Chart, path: &Path) -> Result<(), CliError> {
     let mut fb = Framebuffer::new(WIDTH, HEIGHT);
     let Ok(()) = draw_chart(chart, &mut fb);
-    fb.save_png(path)
+    fb.save(path)
 }
 
 fn draw_chart(chart: &Chart, fb: &mut Framebuffer) -> Result<(), std::convert::Infallible> {

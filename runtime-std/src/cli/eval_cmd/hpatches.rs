@@ -122,6 +122,7 @@ impl SeedAccuracy {
 /// Runs `liftfeat eval hpatches`.
 pub(super) fn run(args: &HpatchesArgs) -> Result<(), CliError> {
     let c = &args.common;
+    args.report.check_outputs()?;
     let sequences = eval::read_hpatches(&args.dir)?;
     let total: usize = sequences.iter().map(|s| s.pairs.len()).sum();
     if total == 0 {

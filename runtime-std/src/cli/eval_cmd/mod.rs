@@ -38,8 +38,8 @@ pub(super) struct ReportArgs {
     /// Write the summary and every pair's result as JSON.
     #[arg(long, value_name = "JSON")]
     pub(super) json: Option<PathBuf>,
-    /// Plot the accuracy curves to a PNG.
-    #[arg(long, value_name = "PNG")]
+    /// Plot the accuracy curves to a picture (.png, .jpg or .jpeg).
+    #[arg(long, value_name = "PICTURE")]
     pub(super) plot: Option<PathBuf>,
     /// Match int8 descriptors instead of f32.
     #[arg(long)]
@@ -50,6 +50,14 @@ pub(super) struct ReportArgs {
     #[arg(long, value_name = "N", default_value_t = 1,
           value_parser = clap::value_parser!(u32).range(1..=MAX_SEEDS))]
     pub(super) seeds: u32,
+}
+
+impl ReportArgs {
+    /// Checks `--json` and `--plot` before the work.
+    pub(super) fn check_outputs(&self) -> Result<(), CliError> {
+        crate::cli::paths::check_outputs(&[("--json", self.json.as_deref())])?;
+        crate::cli::paths::check_picture("--plot", self.plot.as_deref())
+    }
 }
 
 /// The options shared with the other subcommands.

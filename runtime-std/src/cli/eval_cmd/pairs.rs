@@ -111,6 +111,7 @@ struct PairsJson {
 /// Runs `liftfeat eval pairs`.
 pub(super) fn run(args: &PairsArgs) -> Result<(), CliError> {
     let c = &args.common;
+    args.report.check_outputs()?;
     let pairs = eval::read_pairs(&args.file, args.root.as_deref())?;
     if let Some((i, p)) = pairs
         .iter()
