@@ -12,8 +12,9 @@ use liftfeat::Error;
 use serde::Serialize;
 
 use super::eval_cmd::progress;
+use super::eval_cmd::PERCENT;
 use super::plot::{save_chart, Chart, Series};
-use super::{matcher, output, CliError, CommonArgs};
+use super::{matcher, output, trust, CliError, CommonArgs};
 
 /// Frame file extensions, lower case.
 const FRAME_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "ppm", "pgm", "pnm"];
@@ -23,7 +24,10 @@ const INTRINSICS_FILE: &str = "intrinsics.txt";
 /// Arguments of `liftfeat vo`.
 #[derive(Args, Debug)]
 pub struct VoArgs {
-    /// Folder of frames (PNG, JPEG or PNM), in name order.
+    /// Folder of frames (PNG, JPEG or PNM), in name order. A frame that
+    /// cannot be read or decoded, or whose size differs from the first
+    /// good frame's, is skipped with a note on stderr, and listed in the
+    /// summary and the JSON.
     dir: PathBuf,
     /// Camera intrinsics `fx,fy,cx,cy` in pixels (default: DIR/intrinsics.txt).
     #[arg(long, value_name = "FX,FY,CX,CY", value_parser = parse_intrinsics)]
@@ -32,8 +36,9 @@ pub struct VoArgs {
     /// frame): gives each step its true length and enables ATE / RPE.
     #[arg(long, value_name = "POSES")]
     gt: Option<PathBuf>,
-    /// Write the trajectory, top view (x right, z forward), as PNG.
-    #[arg(long, value_name = "PNG")]
+    /// Write the trajectory, top view (x right, z forward), as a picture
+    /// (.png, .jpg or .jpeg).
+    #[arg(long, value_name = "PICTURE")]
     out: Option<PathBuf>,
     /// Write poses, per-step statistics and metrics as JSON.
     #[arg(long, value_name = "JSON")]
@@ -153,6 +158,17 @@ struct FrameRecord {
     /// Matches that aligned (`--align`; 0 otherwise).
     aligned: usize,
     estimated: bool,
+    /// Why the step's pose is not to be trusted (too few inliers, see
+    /// `trust`), or `null`.
+    note: Option<String>,
+}
+
+/// A frame left out of the trajectory.
+#[derive(Serialize)]
+struct SkippedFrame {
+    frame: PathBuf,
+    /// Why it was skipped.
+    reason: String,
 }
 
 /// `liftfeat vo` as JSON.
@@ -168,13 +184,23 @@ struct VoJson {
     align: bool,
     scale_from_gt: bool,
     estimated_steps: usize,
+    /// Estimated steps reported as unreliable (see each frame's `note`).
+    unreliable_steps: usize,
     metrics: Option<Metrics>,
+    /// The frames of the trajectory (skipped frames are not among them).
     frames: Vec<FrameRecord>,
+    /// Frames left out: unreadable, undecodable, or of another size.
+    skipped: Vec<SkippedFrame>,
 }
 
 /// Runs `liftfeat vo`.
 pub fn run(args: &VoArgs) -> Result<(), CliError> {
     let c = &args.common;
+    crate::cli::paths::check_picture("--out", args.out.as_deref())?;
+    crate::cli::paths::check_outputs(&[
+        ("--json", args.json.as_deref()),
+        ("--poses", args.poses.as_deref()),
+    ])?;
     let paths = frames(&args.dir)?;
     let k = intrinsics(args)?;
     let gt = match &args.gt {
@@ -192,7 +218,30 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
         }
         None => None,
     };
-    let first = c.open(&paths[0])?;
+    let mut skipped = Vec::new();
+    let mut skip = |path: &Path, reason: String| {
+        eprintln!("skipping frame {}: {reason}", path.display());
+        skipped.push(SkippedFrame {
+            frame: path.to_path_buf(),
+            reason,
+        });
+    };
+    let mut first = None;
+    for (i, path) in paths.iter().enumerate() {
+        match c.open(path) {
+            Ok(img) => {
+                first = Some((i, img));
+                break;
+            }
+            Err(e) => skip(path, e.to_string()),
+        }
+    }
+    let Some((first_index, first)) = first else {
+        return Err(CliError::Usage(format!(
+            "no frame of {} could be read",
+            args.dir.display()
+        )));
+    };
     let (w, h) = (first.width(), first.height());
     let bytes = c.model_bytes()?;
     let extractor = c.extractor(&bytes, w, h)?;
@@ -207,28 +256,57 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
     if args.align {
         vo = vo.with_alignment(AlignConfig::default())?;
     }
-    // Poses start at the first true pose, so both trajectories share a world.
-    let origin = gt.as_ref().map_or(RigidTransform::IDENTITY, |g| g[0]);
+    // Poses start at the true pose of the first frame used, so both
+    // trajectories share a world.
+    let origin = gt
+        .as_ref()
+        .map_or(RigidTransform::IDENTITY, |g| g[first_index]);
     let mut records = Vec::with_capacity(paths.len());
     let mut estimate = Vec::with_capacity(paths.len());
+    // The ground truth of the frames used, for the metrics.
+    let mut gt_used = Vec::with_capacity(paths.len());
+    let mut previous: Option<usize> = None;
     let bar = progress(paths.len(), "frames");
-    for (i, path) in paths.iter().enumerate() {
-        let img = if i == 0 { first.clone() } else { c.open(path)? };
+    bar.inc(first_index as u64);
+    let mut first = Some(first);
+    for (i, path) in paths.iter().enumerate().skip(first_index) {
+        bar.inc(1);
+        let img = match first.take() {
+            Some(img) => img,
+            None => match c.open(path) {
+                Ok(img) => img,
+                Err(e) => {
+                    bar.suspend(|| skip(path, e.to_string()));
+                    continue;
+                }
+            },
+        };
         if (img.width(), img.height()) != (w, h) {
-            return Err(CliError::Usage(format!(
-                "{} is {}x{}, the first frame {w}x{h}: all frames must have one size",
-                path.display(),
+            let reason = format!(
+                "it is {}x{}, the first frame {w}x{h}: all frames must have one size",
                 img.width(),
                 img.height()
-            )));
+            );
+            bar.suspend(|| skip(path, reason));
+            continue;
         }
-        let length = match (&gt, i) {
-            (Some(g), i) if i > 0 => Some(g[i - 1].inverse().compose(&g[i]).translation_norm()),
+        let length = match (&gt, previous) {
+            (Some(g), Some(p)) => Some(g[p].inverse().compose(&g[i]).translation_norm()),
             _ => None,
         };
         let step = vo.push(&img.view(), length)?;
         let pose = origin.compose(&step.pose);
         estimate.push(pose);
+        if let Some(g) = &gt {
+            gt_used.push(g[i]);
+        }
+        let note = if step.estimated {
+            trust::unreliable_note("pose", step.inliers, step.matches)
+        } else if previous.is_some() {
+            Some("pose not estimated: the previous motion was repeated".to_owned())
+        } else {
+            None
+        };
         records.push(FrameRecord {
             frame: path.clone(),
             pose: pose.to_rows(),
@@ -236,12 +314,24 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
             inliers: step.inliers,
             aligned: step.aligned,
             estimated: step.estimated,
+            note,
         });
-        bar.inc(1);
+        previous = Some(i);
     }
     bar.finish_and_clear();
+    if records.len() < 2 {
+        return Err(CliError::Usage(format!(
+            "visual odometry needs at least 2 usable frames; {} of {} were skipped",
+            skipped.len(),
+            paths.len()
+        )));
+    }
     let estimated = records.iter().filter(|r| r.estimated).count();
-    let steps = paths.len() - 1;
+    let unreliable = records
+        .iter()
+        .filter(|r| r.estimated && r.note.is_some())
+        .count();
+    let steps = records.len() - 1;
     let mean = |f: fn(&FrameRecord) -> usize| {
         records.iter().skip(1).map(f).sum::<usize>() as f64 / steps as f64
     };
@@ -249,7 +339,7 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
         "VO {}: {} frames {w}x{h}, {estimated}/{steps} steps estimated, mean {:.0} matches, \
          {:.0} inliers, step lengths {}",
         args.dir.display(),
-        paths.len(),
+        records.len(),
         mean(|r| r.matches),
         mean(|r| r.inliers),
         if gt.is_some() {
@@ -258,13 +348,29 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
             "1 (no scale)"
         },
     );
+    if unreliable > 0 {
+        println!(
+            "{unreliable} of {estimated} estimated steps are unreliable (fewer than {} inliers \
+             or under {:.0} % of the matches; see the JSON notes)",
+            trust::MIN_TRUSTED_INLIERS,
+            trust::MIN_TRUSTED_INLIER_RATIO * PERCENT
+        );
+    }
+    if !skipped.is_empty() {
+        let names: Vec<String> = skipped
+            .iter()
+            .map(|s| s.frame.display().to_string())
+            .collect();
+        println!("{} frame(s) skipped: {}", skipped.len(), names.join(", "));
+    }
     if args.align {
         println!(
             "matches aligned to sub-pixel (--align): mean {:.0} per step",
             mean(|r| r.aligned)
         );
     }
-    let metrics = match &gt {
+    let gt_used = gt.as_ref().map(|_| gt_used);
+    let metrics = match &gt_used {
         Some(g) => {
             let ate = eval::absolute_trajectory_error(&estimate, g, Alignment::Rigid)?;
             let rpe = eval::relative_pose_error(&estimate, g)?;
@@ -295,7 +401,7 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
         None => None,
     };
     if let Some(path) = &args.out {
-        save_chart(&trajectory_chart(&estimate, gt.as_deref()), path)?;
+        save_chart(&trajectory_chart(&estimate, gt_used.as_deref()), path)?;
     }
     if let Some(path) = &args.poses {
         eval::write_kitti_poses(path, &estimate)?;
@@ -309,8 +415,10 @@ pub fn run(args: &VoArgs) -> Result<(), CliError> {
             align: args.align,
             scale_from_gt: gt.is_some(),
             estimated_steps: estimated,
+            unreliable_steps: unreliable,
             metrics,
             frames: records,
+            skipped,
         };
         output::write_json(path, &report)?;
     }
