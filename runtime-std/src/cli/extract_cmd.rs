@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{keypoint_count, ms, output, CliError, CommonArgs};
+use super::activity::Activity;
+use super::{keypoint_count, ms, output, paths, CliError, CommonArgs};
 
 /// Arguments of `liftfeat extract`.
 #[derive(Args, Debug)]
@@ -25,13 +26,31 @@ pub struct ExtractArgs {
 /// Runs `liftfeat extract`.
 pub fn run(args: &ExtractArgs) -> Result<(), CliError> {
     let c = &args.common;
+    paths::check_outputs(&[
+        ("--json", args.json.as_deref()),
+        ("--npz", args.npz.as_deref()),
+    ])?;
+    let activity = Activity::start();
+    activity.say(format!("reading {}", args.image.display()));
     let img = c.open(&args.image)?;
     let bytes = c.model_bytes()?;
+    activity.say("loading the model");
     let mut ex = c.extractor(&bytes, img.width(), img.height())?;
     let mut f = liftfeat::Features::new();
+    activity.say(format!("extracting {}", args.image.display()));
     let t = ex.extract_into(&img.view(), &mut f)?;
+    drop(activity);
+    let run_at = c.run_size(img.width(), img.height(), c.max_side())?;
+    let scaled = if run_at == (img.width(), img.height()) {
+        String::new()
+    } else {
+        format!(
+            " (run at {}x{}, reported in original pixels)",
+            run_at.0, run_at.1
+        )
+    };
     println!(
-        "{}: {} | preprocess {:.1} ms, network {:.1} ms, decode {:.1} ms, sampling {:.1} ms",
+        "{}: {}{scaled} | preprocess {:.1} ms, network {:.1} ms, decode {:.1} ms, sampling {:.1} ms",
         args.image.display(),
         keypoint_count(&f),
         ms(t.preprocess),

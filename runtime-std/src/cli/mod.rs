@@ -1,5 +1,6 @@
 //! Argument parsing and the shared pieces of the subcommands.
 
+mod activity;
 mod bench_cmd;
 mod board_args;
 mod checkpoint;
@@ -12,8 +13,10 @@ mod match_cmd;
 mod match_homography;
 mod npz;
 mod output;
+mod paths;
 mod picture;
 mod plot;
+mod trust;
 mod vo_cmd;
 
 use std::borrow::Cow;
@@ -489,4 +492,60 @@ fn check_size_flag(
 /// `d` in milliseconds.
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * MS_PER_S
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The detection options of `liftfeat extract a.png EXTRA...`.
+    fn extract_common(extra: &[&str]) -> CommonArgs {
+        let mut args = vec!["liftfeat", "extract", "a.png"];
+        args.extend_from_slice(extra);
+        match Cli::try_parse_from(args).unwrap().command {
+            Command::Extract(a) => a.common,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn large_images_are_scaled_down_by_default_but_not_in_parity_mode() {
+        let default = extract_common(&[]);
+        assert_eq!(default.max_side(), Some(DEFAULT_MAX_SIDE));
+        assert_eq!(
+            default.run_size(6000, 4000, default.max_side()).unwrap(),
+            (1600, 1067)
+        );
+        assert_eq!(
+            default.run_size(640, 480, default.max_side()).unwrap(),
+            (640, 480)
+        );
+        assert_eq!(extract_common(&["--top-k", "0"]).max_side(), None);
+        assert_eq!(extract_common(&["--max-side", "0"]).max_side(), None);
+        assert_eq!(extract_common(&["--max-side", "900"]).max_side(), Some(900));
+        assert_eq!(
+            extract_common(&["--min-side", "2000"]).max_side(),
+            Some(2000)
+        );
+        assert_eq!(
+            extract_common(&["--max-side", "900"]).explicit_max_side(),
+            Some(900)
+        );
+        assert_eq!(default.explicit_max_side(), None);
+    }
+
+    #[test]
+    fn the_default_pixel_limit_accepts_a_phone_photo() {
+        assert!(extract_common(&[]).max_pixels >= 8000 * 6000);
+    }
+
+    #[test]
+    fn a_network_input_above_its_limit_is_refused() {
+        let off = extract_common(&["--max-side", "0"]);
+        let err = off
+            .run_size(6000, 4000, off.max_side())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("lower --max-side"), "{err}");
+    }
 }
