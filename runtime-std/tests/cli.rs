@@ -491,6 +491,7 @@ fn match_homography_align_sharpens_a_known_warp() {
         (hp["aligned"].clone(), ha["aligned"].clone()),
         (false.into(), true.into())
     );
+    assert_eq!(hp["reliable"], true, "{hp}");
     let matches = plain["matches"].as_array().unwrap().len();
     assert_eq!(hp["inliers"].as_array().unwrap().len(), matches);
     let (before, after) = (
@@ -499,9 +500,9 @@ fn match_homography_align_sharpens_a_known_warp() {
     );
     eprintln!("corner error: {before} px, aligned {after} px");
     assert!(before < 8.0, "{before}");
-    // Measured on x86_64, shipped weights of session 20: 3.24 px -> 1.30 px
-    // (session 19's weights: 2.46 -> 0.31). The 160 x 120 view keeps about
-    // 40 inliers in one part of the image, so the corners extrapolate.
+    // Measured on x86_64 with the shipped weights: 3.24 px -> 1.30 px. The
+    // 160 x 120 view keeps about 40 inliers in one part of the image, so the
+    // corners extrapolate.
     assert!(after < 2.0 && after < before / 2.0, "{before} -> {after}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -188,8 +188,7 @@ fn eval_hpatches_align_sharpens_the_homographies() {
         worst_viewpoint_error(&aligned),
     );
     eprintln!("worst viewpoint corner error: {before} px, aligned {after} px");
-    // Measured on x86_64, shipped weights of session 20: 3.24 px -> 1.41 px
-    // (session 19's weights: 4.06 -> 0.31).
+    // Measured on x86_64 with the shipped weights: 3.24 px -> 1.41 px.
     assert!(after < 2.0 && after < before / 2.0, "{before} -> {after}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
