@@ -57,10 +57,13 @@ def image_seeds():
         "gray.pgm": (Image.fromarray(gray), "PPM", {}),
         "rgb.ppm": (Image.fromarray(rgb), "PPM", {}),
     }
+    encoded = {}
     for name, (img, fmt, opts) in cases.items():
         buf = io.BytesIO()
         img.save(buf, fmt, **opts)
-        write("image_decode", name, buf.getvalue())
+        encoded[name] = buf.getvalue()
+        write("image_decode", name, encoded[name])
+    truncated_seeds(encoded)
     # ASCII and PAM variants the PNM decoder also reads.
     write("image_decode", "ascii.pgm", b"P2\n3 2\n255\n0 128 255\n10 20 30\n")
     write("image_decode", "ascii.pbm", b"P1\n4 2\n0 1 0 1\n1 0 1 0\n")
@@ -68,6 +71,28 @@ def image_seeds():
           b"TUPLTYPE GRAYSCALE\nENDHDR\n\x00\x40\x80\xff")
     # A header that declares a huge image (must be refused before allocating).
     write("image_decode", "huge_header.pgm", b"P5\n100000 100000\n255\n\x00")
+
+
+# Bytes of a PNG's IEND chunk (length, type, CRC) and of JPEG's EOI marker.
+IEND_BYTES = 12
+EOI_BYTES = 2
+
+
+def truncated_seeds(encoded):
+    """Truncated JPEG and PNG files, which `Image::decode` must refuse: half of
+    each, and each without its last chunk or marker."""
+    for name in ("rgb.jpg", "progressive.jpg", "rgb.png"):
+        data = encoded[name]
+        stem, ext = name.rsplit(".", 1)
+        end = IEND_BYTES if ext == "png" else EOI_BYTES
+        write("image_decode", f"{stem}_half.{ext}", data[: len(data) // 2])
+        write("image_decode", f"{stem}_no_end.{ext}", data[:-end])
+
+
+def checkpoint_seeds():
+    """The first bytes of PyTorch checkpoints (zip and pickle), which are not ONNX."""
+    write("model_load", "checkpoint_zip.pth", b"PK\x03\x04\x00\x00\x08\x00archive/data.pkl")
+    write("model_load", "checkpoint_pickle.pth", b"\x80\x02}q\x00(X\x05\x00\x00\x00model")
 
 
 def tiny_model(descriptor_dim=DESCRIPTOR_DIM, with_conv=True):
@@ -111,6 +136,7 @@ def model_seeds():
     write("model_load", "tiny_conv.onnx", tiny_model())
     write("model_load", "tiny_mul.onnx", tiny_model(with_conv=False))
     write("model_load", "tiny_128_channels.onnx", tiny_model(descriptor_dim=128, with_conv=False))
+    checkpoint_seeds()
 
 
 def random_seeds():

@@ -172,3 +172,32 @@ pub(crate) fn check_size(width: usize, height: usize, max_pixels: usize) -> Resu
         }),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A seed of the `image_decode` fuzz corpus.
+    fn seed(name: &str) -> Vec<u8> {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../fuzz/corpus/image_decode/");
+        std::fs::read(format!("{dir}{name}")).unwrap_or_else(|e| panic!("{name}: {e}"))
+    }
+
+    #[test]
+    fn truncated_seeds_of_the_fuzz_corpus_are_refused() {
+        for whole in ["rgb.jpg", "progressive.jpg", "rgb.png"] {
+            assert!(
+                Image::decode(&seed(whole), DEFAULT_MAX_PIXELS).is_ok(),
+                "{whole}"
+            );
+            let (stem, ext) = whole.split_once('.').unwrap_or_default();
+            for cut in [format!("{stem}_half.{ext}"), format!("{stem}_no_end.{ext}")] {
+                let err = Image::decode(&seed(&cut), DEFAULT_MAX_PIXELS).unwrap_err();
+                assert!(
+                    matches!(&err, Error::ImageDecode { reason, .. } if reason.contains("truncated")),
+                    "{cut}: {err}"
+                );
+            }
+        }
+    }
+}
