@@ -1,5 +1,8 @@
 //! Owned 8-bit images decoded from PNG, JPEG or PNM, with a pixel limit that
-//! is checked before any pixel is decoded.
+//! is checked before any pixel is decoded, and truncated JPEG and PNG files
+//! refused (their decoders would fill the missing rows).
+
+mod complete;
 
 use std::io::Cursor;
 use std::path::Path;
@@ -28,7 +31,8 @@ impl Image {
     ///
     /// # Errors
     /// [`Error::ImageRead`] if the file cannot be read, [`Error::ImageDecode`]
-    /// if it is not a valid image, [`Error::EmptyImage`] or
+    /// if it is not a valid image or a JPEG or PNG file is truncated (no
+    /// end-of-image marker, no `IEND` chunk), [`Error::EmptyImage`] or
     /// [`Error::ImageTooLarge`] for its size (checked from the header, before decoding).
     pub fn open(path: impl AsRef<Path>, max_pixels: usize) -> Result<Self> {
         let path = path.as_ref();
@@ -63,12 +67,15 @@ impl Image {
             path: None,
             reason: e.to_string(),
         };
-        let (w, h) = reader()
-            .map_err(io_err)?
-            .into_dimensions()
-            .map_err(decode_err)?;
+        let guessed = reader().map_err(io_err)?;
+        let format = guessed.format();
+        let (w, h) = guessed.into_dimensions().map_err(decode_err)?;
         let (width, height) = (w as usize, h as usize);
         check_size(width, height, max_pixels)?;
+        if let Some(format) = format {
+            complete::check_complete(bytes, format)
+                .map_err(|reason| Error::ImageDecode { path: None, reason })?;
+        }
         let mut limits = image::Limits::default();
         limits.max_image_width = Some(w);
         limits.max_image_height = Some(h);
@@ -163,5 +170,34 @@ pub(crate) fn check_size(width: usize, height: usize, max_pixels: usize) -> Resu
             height,
             limit: max_pixels,
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A seed of the `image_decode` fuzz corpus.
+    fn seed(name: &str) -> Vec<u8> {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../fuzz/corpus/image_decode/");
+        std::fs::read(format!("{dir}{name}")).unwrap_or_else(|e| panic!("{name}: {e}"))
+    }
+
+    #[test]
+    fn truncated_seeds_of_the_fuzz_corpus_are_refused() {
+        for whole in ["rgb.jpg", "progressive.jpg", "rgb.png"] {
+            assert!(
+                Image::decode(&seed(whole), DEFAULT_MAX_PIXELS).is_ok(),
+                "{whole}"
+            );
+            let (stem, ext) = whole.split_once('.').unwrap_or_default();
+            for cut in [format!("{stem}_half.{ext}"), format!("{stem}_no_end.{ext}")] {
+                let err = Image::decode(&seed(&cut), DEFAULT_MAX_PIXELS).unwrap_err();
+                assert!(
+                    matches!(&err, Error::ImageDecode { reason, .. } if reason.contains("truncated")),
+                    "{cut}: {err}"
+                );
+            }
+        }
     }
 }

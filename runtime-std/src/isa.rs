@@ -5,7 +5,7 @@
 
 use std::sync::OnceLock;
 
-pub use liftfeat_core::matching::{max_isa, set_max_isa, Isa};
+pub use liftfeat_core::matching::{active_isa_f32, active_isa_i8, max_isa, set_max_isa, Isa};
 
 use crate::error::{Error, Result};
 
@@ -39,4 +39,19 @@ pub fn apply_isa_env() -> Result<Option<Isa>> {
         field: ISA_ENV,
         requirement: "one of avx512, avx2, neon, scalar (lowercase), or unset",
     })
+}
+
+/// The best instruction set of this CPU that the kernels know, before any cap.
+pub fn host_isa() -> Isa {
+    [Isa::Avx512, Isa::Avx2, Isa::Neon]
+        .into_iter()
+        .find(|&isa| liftfeat_core::matching::host_supports(isa))
+        .unwrap_or(Isa::Scalar)
+}
+
+/// The kernel family the native stem and normal head run on under the
+/// current cap (`"avx512"`, `"avx2"`, `"neon"`), or `None` when tract runs
+/// them (no family of this CPU is allowed).
+pub fn native_network_isa() -> Option<&'static str> {
+    crate::native::conv3x3::Isa::detect().map(|isa| isa.name())
 }

@@ -491,6 +491,7 @@ fn match_homography_align_sharpens_a_known_warp() {
         (hp["aligned"].clone(), ha["aligned"].clone()),
         (false.into(), true.into())
     );
+    assert_eq!(hp["reliable"], true, "{hp}");
     let matches = plain["matches"].as_array().unwrap().len();
     assert_eq!(hp["inliers"].as_array().unwrap().len(), matches);
     let (before, after) = (

@@ -57,3 +57,35 @@ fn an_unknown_isa_is_refused_by_the_variables_name() {
         "{stderr}"
     );
 }
+
+/// `liftfeat bench --json` on a small synthetic image with `LIFTFEAT_ISA=isa`.
+fn bench_report(isa: &str) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
+        .args(["bench", "--size", "64x64", "--iters", "1", "--json"])
+        .env("LIFTFEAT_ISA", isa)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn bench_reports_the_kernels_each_part_ran_with_under_the_cap() {
+    let scalar = bench_report("scalar");
+    assert_eq!(scalar["max_isa"], "scalar");
+    assert_eq!(scalar["matching_isa_i8"], "scalar");
+    assert_eq!(scalar["matching_isa_f32"], "scalar");
+    // No native kernel family is allowed: tract runs the whole network.
+    assert!(scalar["native_isa"].is_null(), "{scalar}");
+    assert_eq!(scalar["native_stem"], false);
+
+    let avx2 = bench_report("avx2");
+    assert_eq!(avx2["max_isa"], "avx2");
+    for part in ["matching_isa_i8", "matching_isa_f32", "native_isa"] {
+        assert_ne!(avx2[part], "avx512", "{part}: {avx2}");
+    }
+}

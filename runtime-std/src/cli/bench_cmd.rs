@@ -7,11 +7,11 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use liftfeat::{Features, Image, MatchOptions, Matcher, Matches, PixelFormat};
+use liftfeat::{isa, Features, Image, MatchOptions, Matcher, Matches, PixelFormat, DESCRIPTOR_DIM};
 use liftfeat_core::quant::quantize;
 use serde::Serialize;
 
-use super::{matcher, ms, CliError, CommonArgs};
+use super::{check_size_flag, matcher, ms, CliError, CommonArgs};
 
 /// Shift of the second image against the first, in pixels (x, y).
 const SHIFT: (usize, usize) = (7, 3);
@@ -122,6 +122,16 @@ struct Report {
     height: usize,
     iterations: usize,
     threads: usize,
+    /// The best instruction set of this CPU (`liftfeat::isa::host_isa`).
+    host_isa: &'static str,
+    /// The cap set by `LIFTFEAT_ISA` (`None`: unset, no cap).
+    max_isa: Option<&'static str>,
+    /// The kernels of the native stem and normal head (`None`: tract's).
+    native_isa: Option<&'static str>,
+    /// The kernels that matched f32 and int8 descriptors.
+    matching_isa_f32: &'static str,
+    /// See `matching_isa_f32`.
+    matching_isa_i8: &'static str,
     /// Whether the network's first stages ran natively (`Model::native_stem`).
     native_stem: bool,
     /// Whether its normal head ran natively (`Model::native_normals`).
@@ -237,7 +247,10 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             let img = c.open(path)?;
             (img.clone(), img)
         }
-        None => (texture(w, h, 0, 0)?, texture(w, h, SHIFT.0, SHIFT.1)?),
+        None => {
+            check_size_flag("--size", (w, h), c.max_pixels, Some("--max-pixels"))?;
+            (texture(w, h, 0, 0)?, texture(w, h, SHIFT.0, SHIFT.1)?)
+        }
     };
     let (w, h) = (a.width(), a.height());
     let bytes = c.model_bytes()?;
@@ -297,6 +310,11 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             height: h,
             iterations: args.iters,
             threads: c.threads(),
+            host_isa: isa::host_isa().name(),
+            max_isa: isa::apply_isa_env()?.map(|cap| cap.name()),
+            native_isa: isa::native_network_isa(),
+            matching_isa_f32: isa::active_isa_f32(DESCRIPTOR_DIM).name(),
+            matching_isa_i8: isa::active_isa_i8(DESCRIPTOR_DIM).name(),
             native_stem,
             native_normals,
             keypoints: fa.len(),

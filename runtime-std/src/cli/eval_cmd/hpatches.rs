@@ -122,6 +122,7 @@ impl SeedAccuracy {
 /// Runs `liftfeat eval hpatches`.
 pub(super) fn run(args: &HpatchesArgs) -> Result<(), CliError> {
     let c = &args.common;
+    args.report.check_outputs()?;
     let sequences = eval::read_hpatches(&args.dir)?;
     let total: usize = sequences.iter().map(|s| s.pairs.len()).sum();
     if total == 0 {
@@ -131,7 +132,7 @@ pub(super) fn run(args: &HpatchesArgs) -> Result<(), CliError> {
         )));
     }
     let bytes = c.model_bytes()?;
-    let mut extractors = Extractors::new(c, &bytes, None);
+    let mut extractors = Extractors::new(c, &bytes, c.explicit_max_side());
     let mut m = matcher(args.report.int8, c.threads())?;
     let robust = RobustConfig::homography();
     let (mut f1, mut fk) = (Features::new(), Features::new());
