@@ -9,7 +9,10 @@ use liftfeat::{Features, MatchOptions, Matcher, Precision, StageTimings};
 
 use super::activity::Activity;
 use super::picture::{MatchPicture, DEFAULT_MAX_LINES};
-use super::{keypoint_count, match_homography, ms, output, paths, picture, CliError, CommonArgs};
+use super::{
+    keypoint_count, match_fundamental, match_homography, ms, output, paths, picture, CliError,
+    CommonArgs,
+};
 
 /// Arguments of `liftfeat match`.
 #[derive(Args, Debug)]
@@ -19,8 +22,8 @@ pub struct MatchArgs {
     /// Second image.
     b: PathBuf,
     /// Write a picture of the matches, images side by side: PNG or JPEG
-    /// after the extension (.png, .jpg, .jpeg). With `--homography`, inliers
-    /// are green and outliers red.
+    /// after the extension (.png, .jpg, .jpeg). With `--homography` or
+    /// `--fundamental`, inliers are green and outliers red.
     #[arg(long, value_name = "PICTURE")]
     out: Option<PathBuf>,
     /// Most match lines in the picture, an even spread over the matches
@@ -48,6 +51,13 @@ pub struct MatchArgs {
     /// of the matches is reported as unreliable.
     #[arg(long)]
     homography: bool,
+    /// Estimate the fundamental matrix from A to B (RANSAC, MSAC, 1 px
+    /// Sampson distance): the epipolar geometry of any two views of a still
+    /// scene, stereo included. Prints its inliers and writes it into the
+    /// JSON; an estimate with fewer than 15 inliers or under 20 % of the
+    /// matches is reported as unreliable.
+    #[arg(long, conflicts_with = "homography")]
+    fundamental: bool,
     /// Refine that homography by guided patch alignment: each match is
     /// re-found to sub-pixel in B near where the first estimate puts it.
     #[arg(long, requires = "homography")]
@@ -138,13 +148,20 @@ pub fn run(args: &MatchArgs) -> Result<(), CliError> {
         activity.say("estimating the homography");
         match_homography::estimate(&img_a.view(), &img_b.view(), &fa, &fb, &matches, args.align)
     });
+    let fundamental = args.fundamental.then(|| {
+        activity.say("estimating the fundamental matrix");
+        match_fundamental::estimate(&fa, &fb, &matches)
+    });
     if let Some(path) = &args.out {
         activity.say("drawing the picture");
         let picture = MatchPicture {
             fa: &fa,
             fb: &fb,
             matches: &matches,
-            inliers: homography.as_ref().and_then(|h| h.inliers()),
+            inliers: homography
+                .as_ref()
+                .and_then(|h| h.inliers())
+                .or_else(|| fundamental.as_ref().and_then(|f| f.inliers())),
             max_lines: args.max_lines,
         };
         picture::save_matches(&img_a.view(), &img_b.view(), &picture, path)?;
@@ -169,8 +186,13 @@ pub fn run(args: &MatchArgs) -> Result<(), CliError> {
     if let Some(report) = &homography {
         println!("{}", report.summary());
     }
+    if let Some(report) = &fundamental {
+        println!("{}", report.summary());
+    }
     if let Some(path) = &args.json {
-        let report = output::MatchReport::new(&fa, &fb, &matches).with_homography(homography);
+        let report = output::MatchReport::new(&fa, &fb, &matches)
+            .with_homography(homography)
+            .with_fundamental(fundamental);
         output::write_json(path, &report)?;
     }
     Ok(())

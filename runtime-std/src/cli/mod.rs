@@ -10,6 +10,7 @@ mod extract_cmd;
 mod extractors;
 mod framebuffer;
 mod match_cmd;
+mod match_fundamental;
 mod match_homography;
 mod npz;
 mod output;

@@ -5,6 +5,7 @@ use std::path::Path;
 use liftfeat::{Features, Matches, DESCRIPTOR_DIM, NORMAL_CHANNELS};
 use serde::Serialize;
 
+use super::match_fundamental::FundamentalReport;
 use super::match_homography::HomographyReport;
 use super::npz::{npy, zip_store};
 use super::CliError;
@@ -60,6 +61,9 @@ pub struct MatchReport {
     /// The homography of `--homography`, when asked for.
     #[serde(skip_serializing_if = "Option::is_none")]
     homography: Option<HomographyReport>,
+    /// The fundamental matrix of `--fundamental`, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fundamental: Option<FundamentalReport>,
 }
 
 impl MatchReport {
@@ -74,12 +78,19 @@ impl MatchReport {
                 .map(|m| (m.i, m.j, m.similarity))
                 .collect(),
             homography: None,
+            fundamental: None,
         }
     }
 
     /// The same report with the homography of `--homography`.
     pub fn with_homography(mut self, homography: Option<HomographyReport>) -> Self {
         self.homography = homography;
+        self
+    }
+
+    /// The same report with the fundamental matrix of `--fundamental`.
+    pub fn with_fundamental(mut self, fundamental: Option<FundamentalReport>) -> Self {
+        self.fundamental = fundamental;
         self
     }
 }
