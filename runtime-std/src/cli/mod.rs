@@ -35,9 +35,13 @@ const DEFAULT_TOP_K: usize = 4096;
 /// `--max-pixels` still applies to the scaled image.
 const MAX_SIDE_FLAG: i64 = 16_384;
 /// Default `--max-side`: images with a longer side are scaled down to it.
-/// Measured on a 4800 x 3600 upscale of a committed image (BENCHMARKS.md,
-/// "Large images"): 1600 keeps the matches of the full size at a fraction
-/// of its time and memory.
+/// Measured with `match --homography` on a 4000 x 3000 bilinear upscale of
+/// tests/data/vo/rendered/000000.png against itself shifted by (37, 23) px
+/// (release build, x86_64 with AVX-512, one thread), inliers / corner error
+/// / time / peak memory: 1024: 769 / 1.9 px / 2.1 s / 0.3 GB; 1200: 1330 /
+/// 0.3 px / 2.2 s / 0.4 GB; 1600: 1826 / 0.6 px / 4.6 s / 0.5 GB; 2048:
+/// 1917 / 0.2 px / 5.9 s / 0.6 GB; full size: 1823 / 0.3 px / 27.9 s /
+/// 1.7 GB. 1600 keeps the inliers of the full size at a sixth of its time.
 pub(super) const DEFAULT_MAX_SIDE: usize = 1600;
 /// Default `--max-pixels`: 8192 x 6144 (50 megapixels).
 const DEFAULT_DECODE_MAX_PIXELS: usize = 8192 * 6144;
