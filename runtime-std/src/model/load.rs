@@ -282,8 +282,13 @@ pub(super) fn unwind_to_error<T>(
     }
 }
 
-/// A private thread pool for `threads > 1`, none (the calling thread) otherwise.
+/// A private thread pool for `threads > 1`, none (the calling thread)
+/// otherwise. More threads than the cores available are clamped to them:
+/// the extra threads would only contend for the same cores, and each costs
+/// a stack and tract's scratch.
 fn thread_pool(threads: usize) -> Result<Option<Arc<ThreadPool>>> {
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    let threads = threads.min(cores);
     if threads <= 1 {
         return Ok(None);
     }

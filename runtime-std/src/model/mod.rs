@@ -47,7 +47,8 @@ pub struct ModelConfig {
     /// Network input size in pixels; both sides positive multiples of 32.
     pub input: GridSize,
     /// Threads for tract's matrix products and the native layers: 1 = the
-    /// calling thread only.
+    /// calling thread only. More than the cores available are clamped to
+    /// them when the model is loaded.
     pub threads: usize,
     /// Run the network's first stages with liftfeat's own SIMD kernels
     /// where the graph and the CPU allow (default); `false` leaves the
