@@ -1,7 +1,7 @@
 //! The embedded default model loads at any padded size and finds keypoints
 //! on the committed demo pair.
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
-#![allow(clippy::unwrap_used, clippy::panic)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::Path;
 
@@ -64,4 +64,15 @@ fn users_defaults_drop_border_keypoints_and_refine_positions_the_reference_does_
         .any(|k| k.x.fract() != 0.0 || k.y.fract() != 0.0));
     // The border margin only removes keypoints; refinement only moves them.
     assert!(users.len() < reference.len());
+}
+
+#[test]
+fn the_library_refuses_a_pytorch_checkpoint_with_the_export_command() {
+    let err = Model::from_bytes(b"PK\x03\x04archive/data.pkl", ModelConfig::new(64, 64))
+        .expect_err("a zip archive is no ONNX model");
+    let text = err.to_string();
+    assert!(
+        text.contains("PyTorch checkpoint") && text.contains("python -m tools.liftfeat.export"),
+        "{text}"
+    );
 }

@@ -139,7 +139,9 @@ pub unsafe extern "C" fn liftfeat_extractor_new(
         } else {
             // SAFETY: NUL-terminated by the caller's contract.
             let path = PathBuf::from(unsafe { utf8_arg(o.model_path, "model_path") }?);
-            Cow::Owned(liftfeat::model::integrity::read_verified(&path)?)
+            let bytes = liftfeat::model::integrity::read_verified(&path)?;
+            liftfeat::model::checkpoint::refuse_checkpoint(&path.display().to_string(), &bytes)?;
+            Cow::Owned(bytes)
         };
         let top_k = (o.top_k > 0).then_some(o.top_k);
         let config = ExtractConfig::new()

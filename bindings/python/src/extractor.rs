@@ -77,7 +77,10 @@ impl Extractor {
                 Cow::Borrowed(liftfeat::EMBEDDED_MODEL)
             }
             Some(path) => {
-                Cow::Owned(liftfeat::model::integrity::read_verified(&path).map_err(to_py)?)
+                let bytes = liftfeat::model::integrity::read_verified(&path).map_err(to_py)?;
+                liftfeat::model::checkpoint::refuse_checkpoint(&path.display().to_string(), &bytes)
+                    .map_err(to_py)?;
+                Cow::Owned(bytes)
             }
         };
         let config = if top_k == 0 {

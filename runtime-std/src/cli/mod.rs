@@ -3,7 +3,6 @@
 mod activity;
 mod bench_cmd;
 mod board_args;
-mod checkpoint;
 mod compile_cmd;
 mod eval_cmd;
 mod extract_cmd;
@@ -212,13 +211,16 @@ impl ModelArgs {
     /// The ONNX bytes: `--model` or the embedded default.
     ///
     /// # Errors
-    /// The library's read errors, and [`CliError::Usage`] with the export
-    /// command for a PyTorch checkpoint.
+    /// The library's read errors, with the export command for a PyTorch
+    /// checkpoint.
     fn model_bytes(&self) -> Result<Cow<'static, [u8]>, CliError> {
         match &self.model {
             Some(path) => {
                 let bytes = liftfeat::model::integrity::read_verified(path)?;
-                checkpoint::refuse_checkpoint(path, &bytes)?;
+                liftfeat::model::checkpoint::refuse_checkpoint(
+                    &path.display().to_string(),
+                    &bytes,
+                )?;
                 Ok(Cow::Owned(bytes))
             }
             None => embedded_model(),

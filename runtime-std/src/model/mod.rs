@@ -8,6 +8,7 @@
 //! matrix products can also use a thread pool of their own
 //! ([`ModelConfig::threads`]).
 
+pub mod checkpoint;
 mod compiled;
 mod graph_match;
 pub mod integrity;
@@ -170,7 +171,9 @@ impl Model {
     /// [`Error::ModelChecksumFile`] for a malformed checksum file, otherwise
     /// as [`Model::from_bytes`].
     pub fn from_path(path: impl AsRef<Path>, config: ModelConfig) -> Result<Self> {
+        let path = path.as_ref();
         let bytes = integrity::read_verified(path)?;
+        checkpoint::refuse_checkpoint(&path.display().to_string(), &bytes)?;
         Self::from_bytes(&bytes, config)
     }
 
@@ -179,13 +182,15 @@ impl Model {
     ///
     /// # Errors
     /// [`Error::Config`] for a bad `LIFTFEAT_ISA` ([`crate::isa::ISA_ENV`]),
-    /// [`Error::InputSize`] for a bad `config`, [`Error::ModelInvalid`] if the
+    /// [`Error::InputSize`] for a bad `config`, [`Error::ModelInvalid`] for a
+    /// PyTorch checkpoint (with the command that exports it) or if the
     /// bytes are not an ONNX graph tract can run, [`Error::ModelShape`] if
     /// its input or outputs are not those of LiftFeat, [`Error::ThreadPool`]
     /// if the thread pool cannot be created.
     pub fn from_bytes(bytes: &[u8], config: ModelConfig) -> Result<Self> {
         config.validate()?;
         crate::isa::apply_isa_env()?;
+        checkpoint::refuse_checkpoint("the model", bytes)?;
         let loaded = if compiled::is_compiled(bytes) {
             compiled::load(bytes, &config)?
         } else {
