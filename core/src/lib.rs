@@ -20,6 +20,26 @@
 //!
 //! Features: `std` (exact math, `std::error::Error`), `defmt` (formatting on
 //! targets), `draw` (embedded-graphics). None is on by default.
+//!
+//! Keypoints from the keypoint logits of one 8 x 8 cell, into a caller-owned
+//! buffer (the runtime crate feeds the network's outputs the same way):
+//!
+//! ```
+//! use liftfeat_core::detect::{detect, scratch_len, DetectConfig, DetectMode};
+//! use liftfeat_core::view::{GridSize, Logits, LogitsView};
+//! use liftfeat_core::{Keypoint, KEYPOINT_CHANNELS};
+//!
+//! let mut logits = [0.0f32; KEYPOINT_CHANNELS];
+//! logits[3 * 8 + 5] = 10.0; // pixel (x 5, y 3) stands out
+//! let cells = GridSize::new(1, 1);
+//! let view = Logits::F32(LogitsView::new(&logits, cells).unwrap());
+//! let cfg = DetectConfig::new().with_mode(DetectMode::TopK(8));
+//! let mut scratch = [0.0f32; 256];
+//! assert!(scratch.len() >= scratch_len(cells, &cfg));
+//! let mut out = [Keypoint::default(); 8];
+//! let n = detect(&view, GridSize::new(8, 8), &cfg, &mut scratch, &mut out).unwrap();
+//! assert_eq!((n, out[0].x, out[0].y), (1, 5.0, 3.0));
+//! ```
 #![no_std]
 #![deny(missing_docs)]
 #![cfg_attr(docsrs, feature(doc_cfg))]

@@ -4,17 +4,21 @@
 //! Feature Matching", ICRA 2025) on CPU: the network runs on tract, the
 //! post-processing is the allocation-free `liftfeat-core`.
 //!
-//! ```no_run
-//! use liftfeat::{Extractor, ExtractConfig, Image, Matcher, MatchOptions, Model, ModelConfig};
+//! ```
+//! use liftfeat::{Extractor, ExtractConfig, Image, Matcher, MatchOptions, Model, ModelConfig, PixelFormat};
 //! # fn main() -> liftfeat::Result<()> {
-//! let a = Image::open("a.png", liftfeat::DEFAULT_MAX_PIXELS)?;
-//! let b = Image::open("b.png", liftfeat::DEFAULT_MAX_PIXELS)?;
-//! // The model input is the image size padded to multiples of 32.
-//! let model = Model::from_path("liftfeat.onnx", ModelConfig::for_image(a.width(), a.height()))?;
+//! // Two views of a blocky texture, the second shifted 5 px to the left
+//! // (`Image::open` reads PNG, JPEG and PNM files).
+//! let (w, h) = (96, 64);
+//! let px = |x: usize, y: usize| ((x / 4 * 73_856_093 ^ y / 4 * 19_349_663) >> 7) as u8;
+//! let a = Image::from_raw((0..w * h).map(|i| px(i % w + 8, i / w)).collect(), w, h, PixelFormat::Gray8)?;
+//! let b = Image::from_raw((0..w * h).map(|i| px(i % w + 13, i / w)).collect(), w, h, PixelFormat::Gray8)?;
+//! // The built-in model; its input is the image size padded to multiples of 32.
+//! let model = Model::embedded(ModelConfig::for_image(w, h))?;
 //! let mut extractor = Extractor::new(model, ExtractConfig::new().with_top_k(Some(4096)))?;
 //! let (fa, fb) = (extractor.extract(&a)?, extractor.extract(&b)?);
 //! let matches = Matcher::new(MatchOptions::new())?.match_features(&fa, &fb)?;
-//! println!("{} matches", matches.len());
+//! assert!(!matches.is_empty());
 //! # Ok(()) }
 //! ```
 //!
