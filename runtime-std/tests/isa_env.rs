@@ -2,8 +2,10 @@
 //! refused in the variable's own name.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use std::ffi::OsStr;
 use std::path::Path;
-use std::process::Command;
+
+mod common;
 
 fn demo(side: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -15,13 +17,17 @@ fn demo(side: &str) -> String {
         .to_owned()
 }
 
+/// Runs `liftfeat ARGS` with `LIFTFEAT_ISA=isa` (through the CLI runner
+/// under qemu).
+fn run_with(isa: &str, args: &[&str]) -> std::process::Output {
+    let args: Vec<&OsStr> = args.iter().map(OsStr::new).collect();
+    common::liftfeat_with_env(&args, &[("LIFTFEAT_ISA", isa)])
+}
+
 /// Runs `liftfeat match` on the demo pair with `LIFTFEAT_ISA=isa`.
 fn match_with(isa: &str) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
-        .args(["match", &demo("left"), &demo("right")])
-        .env("LIFTFEAT_ISA", isa)
-        .output()
-        .unwrap();
+    let (a, b) = (demo("left"), demo("right"));
+    let out = run_with(isa, &["match", &a, &b]);
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -41,6 +47,9 @@ fn matches_in(stdout: &str) -> usize {
 
 #[test]
 fn every_isa_name_runs_and_finds_matches() {
+    if !common::slow_tests("every_isa_name_runs_and_finds_matches") {
+        return;
+    }
     for isa in ["scalar", "avx2", "avx512", "neon"] {
         let (ok, stdout, stderr) = match_with(isa);
         assert!(ok, "{isa}: {stdout}{stderr}");
@@ -60,11 +69,7 @@ fn an_unknown_isa_is_refused_by_the_variables_name() {
 
 /// `liftfeat bench --json` on a small synthetic image with `LIFTFEAT_ISA=isa`.
 fn bench_report(isa: &str) -> serde_json::Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
-        .args(["bench", "--size", "64x64", "--iters", "1", "--json"])
-        .env("LIFTFEAT_ISA", isa)
-        .output()
-        .unwrap();
+    let out = run_with(isa, &["bench", "--size", "64x64", "--iters", "1", "--json"]);
     assert!(
         out.status.success(),
         "{}",
@@ -75,6 +80,9 @@ fn bench_report(isa: &str) -> serde_json::Value {
 
 #[test]
 fn bench_reports_the_kernels_each_part_ran_with_under_the_cap() {
+    if !common::slow_tests("bench_reports_the_kernels_each_part_ran_with_under_the_cap") {
+        return;
+    }
     let scalar = bench_report("scalar");
     assert_eq!(scalar["max_isa"], "scalar");
     assert_eq!(scalar["matching_isa_i8"], "scalar");

@@ -2,8 +2,10 @@
 //! README's own command, so they cannot drift.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use std::ffi::OsStr;
 use std::path::Path;
-use std::process::Command;
+
+mod common;
 
 /// The marker the README puts before the sentence with the figures.
 const MARKER: &str = "<!-- demo figures -->";
@@ -40,14 +42,20 @@ fn quoted_figures() -> Vec<usize> {
 
 #[test]
 fn the_readme_demo_figures_are_the_binarys() {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/images");
-    let out = Command::new(env!("CARGO_BIN_EXE_liftfeat"))
-        .arg("match")
-        .arg(data.join("oakd_bedroom_chair_left_160x120.png"))
-        .arg(data.join("oakd_bedroom_chair_right_160x120.png"))
-        .arg("--fundamental")
-        .output()
-        .unwrap();
+    if !common::slow_tests("the_readme_demo_figures_are_the_binarys") {
+        return;
+    }
+    let data = common::data().join("images");
+    let (a, b) = (
+        data.join("oakd_bedroom_chair_left_160x120.png"),
+        data.join("oakd_bedroom_chair_right_160x120.png"),
+    );
+    let out = common::liftfeat(&[
+        OsStr::new("match"),
+        a.as_os_str(),
+        b.as_os_str(),
+        OsStr::new("--fundamental"),
+    ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),

@@ -17,6 +17,11 @@ pub fn data() -> PathBuf {
 /// command prefix such as `qemu-aarch64-static -L /usr/aarch64-linux-gnu`
 /// for a cross-built binary (CI's aarch64 step; no binfmt_misc there).
 pub fn liftfeat(args: &[&OsStr]) -> Output {
+    liftfeat_with_env(args, &[])
+}
+
+/// [`liftfeat`] with extra environment variables for the binary.
+pub fn liftfeat_with_env(args: &[&OsStr], env: &[(&str, &str)]) -> Output {
     let bin = env!("CARGO_BIN_EXE_liftfeat");
     let runner = std::env::var("LIFTFEAT_CLI_RUNNER").unwrap_or_default();
     let mut words = runner.split_whitespace();
@@ -28,7 +33,7 @@ pub fn liftfeat(args: &[&OsStr]) -> Output {
         }
         None => Command::new(bin),
     };
-    cmd.args(args).output().unwrap()
+    cmd.args(args).envs(env.iter().copied()).output().unwrap()
 }
 
 /// An empty folder of this process for test `name` of suite `suite`.
@@ -48,4 +53,18 @@ pub fn check_ok(out: &Output) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     stdout
+}
+
+/// Environment variable that turns the network-heavy cases off (`0`), as
+/// CI does under qemu, where each network run takes far longer.
+pub const SLOW_TESTS_ENV: &str = "LIFTFEAT_SLOW_TESTS";
+
+/// Whether the network-heavy test `test` runs (unless `LIFTFEAT_SLOW_TESTS=0`);
+/// says so on stderr when it is skipped.
+pub fn slow_tests(test: &str) -> bool {
+    let run = std::env::var(SLOW_TESTS_ENV).map_or(true, |v| v != "0");
+    if !run {
+        eprintln!("{test}: skipped ({SLOW_TESTS_ENV}=0)");
+    }
+    run
 }
