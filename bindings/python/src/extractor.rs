@@ -174,13 +174,13 @@ impl Features {
     /// (N, 2) float32: x, y in pixels of the image.
     #[getter]
     fn keypoints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let rows: Vec<Vec<f32>> = self
+        let flat: Vec<f32> = self
             .inner
             .keypoints()
             .iter()
-            .map(|k| vec![k.x, k.y])
+            .flat_map(|k| [k.x, k.y])
             .collect();
-        rows_to_array(py, rows, 2)
+        flat_to_array(py, flat, 2)
     }
 
     /// (N,) float32 detector scores.
@@ -193,13 +193,13 @@ impl Features {
     /// (N, 64) float32 unit descriptors.
     #[getter]
     fn descriptors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        chunked(py, self.inner.descriptors(), DESCRIPTOR_DIM)
+        flat_to_array(py, self.inner.descriptors().to_vec(), DESCRIPTOR_DIM)
     }
 
     /// (N, 3) float32 unit surface normals.
     #[getter]
     fn normals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        chunked(py, self.inner.normals(), NORMAL_CHANNELS)
+        flat_to_array(py, self.inner.normals().to_vec(), NORMAL_CHANNELS)
     }
 
     fn __len__(&self) -> usize {
@@ -217,21 +217,15 @@ impl Features {
     }
 }
 
-/// `flat` as an (len / dim, dim) array.
-fn chunked<'py>(py: Python<'py>, flat: &[f32], dim: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    let rows: Vec<Vec<f32>> = flat.chunks_exact(dim).map(<[f32]>::to_vec).collect();
-    rows_to_array(py, rows, dim)
-}
-
-/// Rows of equal length `dim` as a 2-D array (an empty (0, dim) array for none).
-pub(crate) fn rows_to_array<'py, T: numpy::Element + Copy>(
-    py: Python<'py>,
-    rows: Vec<Vec<T>>,
+/// Row-major `flat` as a (len / dim, dim) array (an empty (0, dim) array
+/// for none).
+pub(crate) fn flat_to_array<T: numpy::Element>(
+    py: Python<'_>,
+    flat: Vec<T>,
     dim: usize,
-) -> PyResult<Bound<'py, PyArray2<T>>> {
-    let n = rows.len();
-    let flat: Vec<T> = rows.into_iter().flatten().collect();
+) -> PyResult<Bound<'_, PyArray2<T>>> {
+    let rows = flat.len() / dim;
     numpy::PyArray1::from_vec(py, flat)
-        .reshape([n, dim])
+        .reshape([rows, dim])
         .map_err(|e| PyValueError::new_err(e.to_string()))
 }

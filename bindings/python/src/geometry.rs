@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::extractor::rows_to_array;
+use crate::extractor::flat_to_array;
 use crate::to_py;
 
 /// An (N, 2) float array as points.
@@ -44,7 +44,7 @@ type Mask<'py> = Bound<'py, PyArray1<bool>>;
 
 /// A 3 x 3 matrix as a numpy array.
 fn mat3<'py>(py: Python<'py>, m: &[[f64; 3]; 3]) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    rows_to_array(py, m.iter().map(|r| r.to_vec()).collect(), 3)
+    flat_to_array(py, m.iter().flatten().copied().collect(), 3)
 }
 
 /// `(H, inliers)`: the homography (3 x 3, `x1 ~ H x0`) of the matched points

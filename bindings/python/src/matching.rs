@@ -4,7 +4,7 @@ use liftfeat::{MatchOptions, Matcher, Precision};
 use numpy::PyArray2;
 use pyo3::prelude::*;
 
-use crate::extractor::{rows_to_array, Features};
+use crate::extractor::{flat_to_array, Features};
 use crate::to_py;
 
 /// (M, 2) int64 indices `[i, j]` of mutual nearest neighbours: keypoint `i`
@@ -39,10 +39,10 @@ pub fn match_features<'py>(
     let matches = py
         .allow_threads(|| Matcher::new(options)?.match_features(fa, fb))
         .map_err(to_py)?;
-    let rows: Vec<Vec<i64>> = matches
+    let flat: Vec<i64> = matches
         .as_slice()
         .iter()
-        .map(|m| vec![i64::from(m.i), i64::from(m.j)])
+        .flat_map(|m| [i64::from(m.i), i64::from(m.j)])
         .collect();
-    rows_to_array(py, rows, 2)
+    flat_to_array(py, flat, 2)
 }
