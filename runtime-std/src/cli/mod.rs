@@ -5,9 +5,11 @@ mod bench_cmd;
 mod board_args;
 mod compile_cmd;
 mod eval_cmd;
+mod extract_batch;
 mod extract_cmd;
 mod extractors;
 mod framebuffer;
+mod image_files;
 mod match_cmd;
 mod match_fundamental;
 mod match_homography;
@@ -69,7 +71,7 @@ pub struct Cli {
 enum Command {
     /// Match two images: prints a summary, optionally writes a picture and JSON.
     Match(match_cmd::MatchArgs),
-    /// Extract the features of one image.
+    /// Extract the features of one image, or with --out-dir of many.
     Extract(extract_cmd::ExtractArgs),
     /// Median per-stage timings on a synthetic image pair.
     Bench(bench_cmd::BenchArgs),

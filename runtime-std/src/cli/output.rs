@@ -95,12 +95,32 @@ impl MatchReport {
     }
 }
 
-/// Writes `bytes` to `path`.
+/// Writes `bytes` to `path` whole or not at all: into a temporary file
+/// beside it, renamed over `path` once complete, so an interrupted run or a
+/// full disk never leaves a truncated output under the final name.
 pub fn write(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    std::fs::write(path, bytes).map_err(|e| CliError::Write {
+    let failed = |e: std::io::Error| CliError::Write {
         path: path.to_path_buf(),
         reason: e.to_string(),
-    })
+    };
+    // A device, pipe or link (`/dev/stdout`) is written in place: renaming
+    // over it would replace it.
+    let special = std::fs::symlink_metadata(path).is_ok_and(|m| !m.file_type().is_file());
+    if special {
+        return std::fs::write(path, bytes).map_err(failed);
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let partial = path.with_file_name(format!(".{name}.{}.partial", std::process::id()));
+    let written = std::fs::write(&partial, bytes).and_then(|()| std::fs::rename(&partial, path));
+    if let Err(e) = written {
+        // Best effort: the error that matters is the write's.
+        let _ = std::fs::remove_file(&partial);
+        return Err(failed(e));
+    }
+    Ok(())
 }
 
 /// Writes `value` as pretty JSON.
