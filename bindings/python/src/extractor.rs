@@ -137,6 +137,25 @@ impl Extractor {
             .map_err(to_py)?;
         Ok(Features { inner: features })
     }
+
+    /// A new extractor with the same model and settings (its network is
+    /// loaded on its first image), for another thread.
+    fn clone(&self) -> PyResult<Self> {
+        let state = self.state.lock().map_err(|_| {
+            to_py(liftfeat::Error::Inference(
+                "an earlier call panicked".into(),
+            ))
+        })?;
+        Ok(Self {
+            max_pixels: self.max_pixels,
+            state: Mutex::new(State {
+                model: state.model.clone(),
+                config: state.config,
+                threads: state.threads,
+                current: None,
+            }),
+        })
+    }
 }
 
 impl Extractor {
@@ -200,6 +219,13 @@ impl Features {
     #[getter]
     fn normals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         flat_to_array(py, self.inner.normals().to_vec(), NORMAL_CHANNELS)
+    }
+
+    /// (width, height) of the image, in pixels.
+    #[getter]
+    fn image_size(&self) -> (usize, usize) {
+        let size = self.inner.image_size();
+        (size.width, size.height)
     }
 
     fn __len__(&self) -> usize {

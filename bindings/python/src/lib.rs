@@ -41,6 +41,7 @@ fn _liftfeat(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<extractor::Extractor>()?;
     m.add_class::<extractor::Features>()?;
     m.add_function(wrap_pyfunction!(matching::match_features, m)?)?;
+    m.add_function(wrap_pyfunction!(matching::match_descriptors, m)?)?;
     m.add_function(wrap_pyfunction!(geometry::estimate_homography, m)?)?;
     m.add_function(wrap_pyfunction!(geometry::estimate_pose, m)?)?;
     Ok(())

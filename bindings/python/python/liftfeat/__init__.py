@@ -18,6 +18,7 @@ from ._liftfeat import (
     estimate_pose as _estimate_pose,
     estimate_homography as _estimate_homography,
     match,
+    match_descriptors,
 )
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "estimate_homography",
     "estimate_pose",
     "match",
+    "match_descriptors",
 ]
 
 

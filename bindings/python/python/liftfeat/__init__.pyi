@@ -18,6 +18,8 @@ class Features:
     def descriptors(self) -> npt.NDArray[np.float32]: ...  # (N, 64)
     @property
     def normals(self) -> npt.NDArray[np.float32]: ...  # (N, 3)
+    @property
+    def image_size(self) -> Tuple[int, int]: ...  # (width, height)
     def __len__(self) -> int: ...
 
 class Extractor:
@@ -34,10 +36,19 @@ class Extractor:
     ) -> None: ...
     def extract(self, image: npt.NDArray[np.uint8]) -> Features: ...
     def extract_file(self, path: Union[str, PathLike[str]]) -> Features: ...
+    def clone(self) -> "Extractor": ...
 
 def match(
     a: Features,
     b: Features,
+    ratio: Optional[float] = None,
+    min_similarity: Optional[float] = None,
+    int8: bool = False,
+    threads: int = 1,
+) -> npt.NDArray[np.int64]: ...  # (M, 2)
+def match_descriptors(
+    d0: npt.NDArray[np.float32],
+    d1: npt.NDArray[np.float32],
     ratio: Optional[float] = None,
     min_similarity: Optional[float] = None,
     int8: bool = False,
