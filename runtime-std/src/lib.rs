@@ -62,8 +62,9 @@
 //! - empty or too large: [`Error::EmptyImage`], [`Error::ImageTooLarge`].
 //!
 //! # Features
-//! - `embedded-model`: compiles the trained default model into the library
-//!   (`Model::embedded`, `EMBEDDED_MODEL`).
+//! - `embedded-model`: compiles the trained models into the library, fp32
+//!   and int8 (`Model::embedded`, `Model::embedded_with_precision`,
+//!   `EMBEDDED_MODEL`, `EMBEDDED_INT8_MODEL`).
 //! - `eval`: the `eval` module, readers of the benchmark layouts (HPatches,
 //!   pose pairs, KITTI poses) and their metrics; off for library users who
 //!   only extract and match.
@@ -96,9 +97,12 @@ pub mod vo;
 #[doc = include_str!("../../README.md")]
 struct ReadmeDoctests;
 
-pub use board::{install_host_tract_settings, BoardError, BoardProfile, HostCpu, ModelPrecision};
+pub use board::{install_host_tract_settings, BoardError, BoardProfile, HostCpu};
 #[cfg(feature = "embedded-model")]
-pub use embedded::{verify_embedded_model, EMBEDDED_MODEL, EMBEDDED_MODEL_SHA256};
+pub use embedded::{
+    embedded_model, verify_embedded_model, EMBEDDED_INT8_MODEL, EMBEDDED_INT8_MODEL_SHA256,
+    EMBEDDED_MODEL, EMBEDDED_MODEL_SHA256,
+};
 pub use error::{Error, Result};
 pub use extract::{ExtractConfig, Extractor, StageTimings, MIN_IMAGE_SIDE};
 pub use features::{EmptyReason, Features};
@@ -115,6 +119,6 @@ pub use liftfeat_core::sample::Interpolation;
 pub use liftfeat_core::view::GridSize;
 pub use liftfeat_core::{Keypoint, DESCRIPTOR_DIM, NORMAL_CHANNELS};
 pub use matcher::{Match, MatchOptions, Matcher, Matches, Precision, MIN_ROWS_PER_THREAD};
-pub use model::{LoadTimings, Model, ModelConfig};
+pub use model::{LoadTimings, Model, ModelConfig, ModelPrecision, UnknownPrecision};
 pub use preprocess::{scaled_to_longest_side, ResizeMode};
 pub use to_view::ToImageView;

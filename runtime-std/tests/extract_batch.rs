@@ -1,5 +1,7 @@
 //! `liftfeat extract DIR|FILES... --out-dir D`: one output per image, the
 //! same bytes as a single extraction, bad files reported and skipped.
+// Helpers outside #[test] functions fail the test by panicking, as tests do.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

@@ -37,6 +37,11 @@ DEFAULT_METHOD = "minmax"
 QUANT_FORMATS = {"qdq": "QDQ", "qoperator": "QOperator"}
 #: Default graph form.
 DEFAULT_FORMAT = "qdq"
+#: Calibration input (H, W) of a dynamic export: the VGA frames most
+#: users run.
+CALIBRATION_SIZE = (480, 640)
+#: The network's input sides are multiples of this (its total stride).
+SIZE_MULTIPLE = 32
 #: Number of calibration photos used at most.
 DEFAULT_CALIBRATION = 12
 #: Node-name substrings kept in float by default: the first convolution,
@@ -76,16 +81,43 @@ class PhotoReader:
 
 
 def input_size(model_path):
-    """(H, W) of a fixed-size exported model."""
+    """(H, W) of a fixed-size exported model, or None for a dynamic one."""
     dims = onnx.load(str(model_path)).graph.input[0].type.tensor_type.shape.dim
     if not (dims[2].dim_value and dims[3].dim_value):
-        raise ValueError("quantise a fixed-size export (no --dynamic)")
+        return None
     return dims[2].dim_value, dims[3].dim_value
 
 
+def calibration_size(model_path, size=None):
+    """(H, W) the calibration photos are resized to: the size of a
+    fixed-size export (``size``, when given, must equal it), else ``size``,
+    else CALIBRATION_SIZE. A dynamic export stays dynamic when quantised:
+    the scales are per tensor or per channel, not per pixel, so the int8
+    model runs at any size."""
+    fixed = input_size(model_path)
+    if fixed is not None and size is not None and tuple(size) != fixed:
+        raise ValueError(f"--calibration-size {size[0]}x{size[1]}: the model is fixed at {fixed[0]}x{fixed[1]}")
+    return fixed or tuple(size or CALIBRATION_SIZE)
+
+
+def parse_size(text):
+    """``HxW`` as (H, W), both positive multiples of 32."""
+    try:
+        h, w = (int(v) for v in text.lower().split("x"))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"expected HxW, found {text!r}") from err
+    if h <= 0 or w <= 0 or h % SIZE_MULTIPLE or w % SIZE_MULTIPLE:
+        raise argparse.ArgumentTypeError(f"{text}: both sides must be positive multiples of {SIZE_MULTIPLE}")
+    return h, w
+
+
 def quantize(model_path, out_path, ops=DEFAULT_OPS, count=DEFAULT_CALIBRATION, photo_dir=PHOTO_DIR,
-             exclude=DEFAULT_EXCLUDE, method=DEFAULT_METHOD, quant_format=DEFAULT_FORMAT, per_channel=True):
+             exclude=DEFAULT_EXCLUDE, method=DEFAULT_METHOD, quant_format=DEFAULT_FORMAT, per_channel=True,
+             size=None):
     """Write the int8 model; return the calibration photos used.
+
+    ``size``: the calibration (H, W) of a dynamic export (see
+    ``calibration_size``); a dynamic export gives a dynamic int8 model.
 
     ``exclude``: node-name substrings kept in float. ``method``: a key of
     CALIBRATION_METHODS. ``quant_format``: a key of QUANT_FORMATS.
@@ -94,7 +126,7 @@ def quantize(model_path, out_path, ops=DEFAULT_OPS, count=DEFAULT_CALIBRATION, p
     from onnxruntime.quantization import CalibrationMethod, QuantFormat, QuantType, quantize_static
     from onnxruntime.quantization.shape_inference import quant_pre_process
 
-    height, width = input_size(model_path)
+    height, width = calibration_size(model_path, size)
     photos = calibration_photos(photo_dir)[:count]
     if not photos:
         raise ValueError("no calibration photos")
@@ -109,13 +141,28 @@ def quantize(model_path, out_path, ops=DEFAULT_OPS, count=DEFAULT_CALIBRATION, p
             calibrate_method=getattr(CalibrationMethod, CALIBRATION_METHODS[method]),
             nodes_to_exclude=excluded_nodes(prepared, exclude),
         )
+    if input_size(model_path) is None:
+        drop_intermediate_shapes(out_path)
     return photos
+
+
+def drop_intermediate_shapes(path):
+    """Removes the intermediate shapes (``value_info``) that shape inference
+    recorded in the graph at ``path``. They name symbolic sizes the runtime
+    does not bind (tract then refuses to unify them with a concrete input),
+    and every consumer infers them again from the input."""
+    model = onnx.load(str(path))
+    del model.graph.value_info[:]
+    onnx.save(model, str(path))
 
 
 def main(argv=None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description="Static int8 quantisation (QDQ by default)")
-    parser.add_argument("--model", type=pathlib.Path, required=True, help="fixed-size f32 ONNX")
+    parser.add_argument("--model", type=pathlib.Path, required=True,
+                        help="f32 ONNX: a dynamic export gives an int8 model for any size")
+    parser.add_argument("--calibration-size", type=parse_size, metavar="HxW",
+                        help=f"calibration input of a dynamic export (default {CALIBRATION_SIZE[0]}x{CALIBRATION_SIZE[1]})")
     parser.add_argument("--out", type=pathlib.Path, required=True)
     parser.add_argument("--ops", default=",".join(DEFAULT_OPS), help="comma-separated op types")
     parser.add_argument("--count", type=int, default=DEFAULT_CALIBRATION, help="calibration photos")
@@ -130,7 +177,7 @@ def main(argv=None) -> int:
     exclude = tuple(p for p in args.exclude.split(",") if p)
     try:
         photos = quantize(args.model, args.out, tuple(args.ops.split(",")), args.count, args.photos,
-                          exclude, args.method, args.format, not args.per_tensor)
+                          exclude, args.method, args.format, not args.per_tensor, args.calibration_size)
     except (OSError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

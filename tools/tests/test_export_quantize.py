@@ -58,6 +58,24 @@ def test_quantize_conv_only_qdq_and_drift(tmp_path):
 
 
 @needs_photos
+def test_a_dynamic_export_quantises_to_a_dynamic_model_that_runs_at_two_sizes(tmp_path):
+    ort = pytest.importorskip("onnxruntime")
+    np = pytest.importorskip("numpy")
+    f32 = tmp_path / "f32.onnx"
+    int8 = tmp_path / "int8.onnx"
+    ex.export(seeded_model(3), f32, H, W, dynamic=True)
+    quantize(f32, int8, count=1, size=(H, W))
+    model = onnx.load(str(int8))
+    dims = model.graph.input[0].type.tensor_type.shape.dim
+    assert not dims[2].dim_value and not dims[3].dim_value, "the input stays symbolic"
+    assert len(model.graph.value_info) == 0, "no intermediate shapes with unbound symbols"
+    session = ort.InferenceSession(str(int8))
+    for h, w in ((H, W), (H + 32, W + 64)):
+        outputs = session.run(None, {ex.INPUT_NAME: np.zeros((1, 1, h, w), np.float32)})
+        assert outputs[0].shape[2:] == (h // 8, w // 8)
+
+
+@needs_photos
 def test_quantize_without_exclusions_quantises_every_conv(tmp_path):
     f32 = tmp_path / "f32.onnx"
     int8 = tmp_path / "int8.onnx"

@@ -6,7 +6,8 @@ Writes liftfeat.pth (plain authors'-format state_dict, checked to load
 strictly into tools.liftfeat.model.LiftFeat; it doubles as the resume point:
 `python -m tools.train.train --init runtime-std/models/liftfeat.pth ...`),
 liftfeat.onnx (dynamic H/W export, checked in onnxruntime at two sizes by the
-exporter) and liftfeat-int8.onnx (static int8 QDQ of a fixed 480x640 export).
+exporter) and liftfeat-int8.onnx (static int8 QDQ of that dynamic export,
+calibrated at 480x640; it runs at any size).
 Ship a checkpoint after `python -m tools.train.calibrate` (the keypoint
 softmax calibrated for the runtime's 0.1 threshold), then regenerate
 SHA256SUMS: `cd runtime-std/models && sha256sum liftfeat.onnx liftfeat-int8.onnx liftfeat.pth > SHA256SUMS`.
@@ -16,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 import torch
@@ -28,7 +28,7 @@ from . import checkpoint
 
 #: Default destination.
 MODELS_DIR = Path("runtime-std/models")
-#: Size of the fixed export that is quantised (VGA).
+#: Size of the export checked by the exporter and of the int8 calibration (VGA).
 QUANT_HEIGHT, QUANT_WIDTH = 480, 640
 
 
@@ -45,16 +45,13 @@ def main(argv=None) -> int:
     checkpoint.save_weights(pth, model)
     load_checkpoint(pth)  # strict round trip
     size = ["--height", str(QUANT_HEIGHT), "--width", str(QUANT_WIDTH)]
-    status = export.main(["--checkpoint", str(pth), *size, "--out", str(args.out / "liftfeat.onnx"), "--dynamic"])
+    dynamic = args.out / "liftfeat.onnx"
+    status = export.main(["--checkpoint", str(pth), *size, "--out", str(dynamic), "--dynamic"])
     if status:
         return status
-    with tempfile.TemporaryDirectory() as tmp:
-        fixed = Path(tmp) / "fixed.onnx"
-        status = export.main(["--checkpoint", str(pth), *size, "--out", str(fixed)])
-        if status:
-            return status
-        return quantize.main(["--model", str(fixed), "--out", str(args.out / "liftfeat-int8.onnx")])
-
+    calibration = f"{QUANT_HEIGHT}x{QUANT_WIDTH}"
+    return quantize.main(["--model", str(dynamic), "--calibration-size", calibration,
+                          "--out", str(args.out / "liftfeat-int8.onnx")])
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 
 use liftfeat::{
-    ExtractConfig, Extractor as Inner, Image, Model, ModelConfig, PixelFormat, SubPixel,
-    DESCRIPTOR_DIM, NORMAL_CHANNELS,
+    ExtractConfig, Extractor as Inner, Image, Model, ModelConfig, ModelPrecision, PixelFormat,
+    SubPixel, DESCRIPTOR_DIM, NORMAL_CHANNELS,
 };
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -44,7 +44,7 @@ pub struct Features {
 #[pymethods]
 impl Extractor {
     /// `model`: an ONNX path (None: the built-in model). `precision`:
-    /// "fp32" (the int8 model is not available from Python yet). `top_k`:
+    /// "fp32" or "int8", the built-in quantised model. `top_k`:
     /// keypoints kept, best first (0: every keypoint, the reference
     /// pipeline: whole pixels, border included). `border`: pixels of margin
     /// (None: 4, or 0 with top_k=0). `subpixel`: refine positions (ignored
@@ -62,19 +62,19 @@ impl Extractor {
         threads: usize,
         max_pixels: usize,
     ) -> PyResult<Self> {
-        if precision != "fp32" {
-            return Err(PyValueError::new_err(format!(
-                "precision must be \"fp32\", got {precision:?} (the int8 model runs at 480 x 640 \
-                 only: pass model=\"runtime-std/models/liftfeat-int8.onnx\" for it)"
-            )));
-        }
+        let precision: ModelPrecision = precision
+            .parse()
+            .map_err(|e: liftfeat::UnknownPrecision| PyValueError::new_err(e.to_string()))?;
         if threads == 0 {
             return Err(PyValueError::new_err("threads must be at least 1"));
         }
         let bytes: Cow<'static, [u8]> = match model {
-            None => {
-                liftfeat::verify_embedded_model().map_err(to_py)?;
-                Cow::Borrowed(liftfeat::EMBEDDED_MODEL)
+            None => Cow::Borrowed(liftfeat::embedded_model(precision).map_err(to_py)?),
+            Some(_) if precision != ModelPrecision::Fp32 => {
+                return Err(PyValueError::new_err(
+                    "precision chooses between the built-in models: leave it \"fp32\" with \
+                     model=PATH (the file is run as it is)",
+                ))
             }
             Some(path) => {
                 let bytes = liftfeat::model::integrity::read_verified(&path).map_err(to_py)?;

@@ -90,11 +90,25 @@ def test_bad_arguments_raise_value_errors_with_the_reason(extractor):
     with pytest.raises(ValueError, match="threshold"):
         liftfeat.Extractor(threshold=float("nan"))
     with pytest.raises(ValueError, match="fp32"):
-        liftfeat.Extractor(precision="int8")
+        liftfeat.Extractor(precision="int4")
+    with pytest.raises(ValueError, match="built-in models"):
+        liftfeat.Extractor(model="any.onnx", precision="int8")
     with pytest.raises(ValueError, match="N x 2"):
         liftfeat.estimate_homography(np.zeros((5, 3)), np.zeros((5, 3)))
     with pytest.raises(liftfeat.LiftfeatError):
         liftfeat.Extractor(model="/nonexistent/model.onnx")
+
+
+def test_the_int8_model_runs_at_any_size_and_agrees_with_fp32():
+    int8 = liftfeat.Extractor(precision="int8")
+    fp32 = liftfeat.Extractor()
+    for width, height in ((WIDTH, HEIGHT), (WIDTH + 64, HEIGHT + 32)):
+        q = int8.extract(texture(width, height))
+        f = fp32.extract(texture(width, height))
+        assert len(q) > 0 and q.image_size == (width, height)
+        # Most int8 keypoints sit where fp32 has one (drift: MODEL.md).
+        d = np.linalg.norm(q.keypoints[:, None, :] - f.keypoints[None, :, :], axis=2).min(axis=1)
+        assert (d <= 1.5).mean() > 0.5
 
 
 def test_the_gil_is_released_while_extracting(extractor):

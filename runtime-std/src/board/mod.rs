@@ -32,6 +32,7 @@ use tract_onnx::prelude::tract_linalg::multithread::{set_default_executor, Execu
 
 use crate::extract::ExtractConfig;
 use crate::model::ModelConfig;
+pub use crate::model::ModelPrecision;
 use crate::preprocess::ResizeMode;
 
 pub use error::BoardError;
@@ -40,15 +41,6 @@ pub use pinning::{available_cores, pin_current_thread, pinned_pool};
 
 use error::format_cores;
 use files::BOARD_FILES;
-
-/// The network weights a board runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ModelPrecision {
-    /// The fp32 model (the embedded default).
-    Fp32,
-    /// An int8 (QDQ) export; not embedded, so it needs a model file.
-    Int8,
-}
 
 /// The runtime defaults of one board (see `boards/README.md` for why each
 /// board has its values). Fields are public: change one to override it.

@@ -85,15 +85,12 @@ pub(super) fn parse(name: &'static str, text: &str) -> Result<BoardProfile, Boar
     if t.top_k == 0 {
         return Err(bad("top_k = 0, expected at least 1".into()));
     }
-    let model = match t.model.as_str() {
-        "fp32" => ModelPrecision::Fp32,
-        "int8" => ModelPrecision::Int8,
-        other => {
-            return Err(bad(format!(
-                "model = {other:?}, expected \"fp32\" or \"int8\""
-            )))
-        }
-    };
+    let model: ModelPrecision = t.model.parse().map_err(|_| {
+        bad(format!(
+            "model = {:?}, expected \"fp32\" or \"int8\"",
+            t.model
+        ))
+    })?;
     for (knob, value) in &t.tract {
         check_knob(knob, value).map_err(bad)?;
     }

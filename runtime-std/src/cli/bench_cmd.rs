@@ -41,8 +41,9 @@ pub struct BenchArgs {
     /// Timed iterations (each: two extractions and one matching).
     #[arg(long, default_value_t = 20)]
     iters: usize,
-    /// Match int8 descriptors instead of f32.
-    #[arg(long)]
+    /// Match the int8 descriptors (exact integer dot products) instead of
+    /// the f32 ones. The network's weights are `--precision`.
+    #[arg(long = "int8-descriptors")]
     int8: bool,
     /// Use this image (both sides of the pair) instead of the synthetic
     /// texture; `--size` is then ignored.
@@ -122,6 +123,8 @@ struct Report {
     height: usize,
     iterations: usize,
     threads: usize,
+    /// The network's weights: `fp32`, `int8`, or `file` for `--model`.
+    precision: &'static str,
     /// The best instruction set of this CPU (`liftfeat::isa::host_isa`).
     host_isa: &'static str,
     /// The cap set by `LIFTFEAT_ISA` (`None`: unset, no cap).
@@ -310,6 +313,11 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             height: h,
             iterations: args.iters,
             threads: c.threads(),
+            precision: if c.net.model_is_embedded() {
+                c.net.precision().name()
+            } else {
+                "file"
+            },
             host_isa: isa::host_isa().name(),
             max_isa: isa::apply_isa_env()?.map(|cap| cap.name()),
             native_isa: isa::native_network_isa(),

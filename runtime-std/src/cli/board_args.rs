@@ -1,7 +1,7 @@
 //! `--board NAME` and `--cores LIST`: a board profile's defaults, applied
 //! before any model is loaded; explicit flags win.
 
-use liftfeat::{BoardProfile, ModelPrecision};
+use liftfeat::BoardProfile;
 
 use super::{CliError, CommonArgs, ModelArgs, DEFAULT_TOP_K};
 
@@ -62,12 +62,6 @@ impl ModelArgs {
         }
         if let Some(top_k) = top_k.filter(|&k| k > 0) {
             profile.top_k = top_k;
-        }
-        if profile.model == ModelPrecision::Int8 && self.model.is_none() {
-            return Err(CliError::Usage(format!(
-                "board {} runs an int8 model, which is not embedded: pass --model PATH",
-                profile.name
-            )));
         }
         eprintln!("{}", profile.summary());
         profile.install()?;

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use liftfeat::{Model, ModelConfig, DEFAULT_MAX_PIXELS};
+use liftfeat::{Model, ModelConfig, ModelPrecision, DEFAULT_MAX_PIXELS};
 
 use super::bench_cmd::parse_size;
 use super::{check_size_flag, output, paths, CliError, ModelArgs};
@@ -29,6 +29,13 @@ pub fn run(args: &CompileArgs) -> Result<(), CliError> {
     let (width, height) = args.size;
     check_size_flag("--size", (width, height), DEFAULT_MAX_PIXELS, None)?;
     paths::check_output("--out", &args.out)?;
+    if args.net.model_is_embedded() && args.net.precision() == ModelPrecision::Int8 {
+        return Err(CliError::Usage(
+            "--precision int8: the int8 model cannot be compiled (tract stores no int8 QDQ \
+             graph); run it from its ONNX, `--precision int8` on the other commands"
+                .into(),
+        ));
+    }
     let config = args
         .net
         .with_native_choices(ModelConfig::for_image(width, height));

@@ -84,7 +84,7 @@ fn one(args: &ExtractArgs, image: &Path) -> Result<(), CliError> {
     ])?;
     let activity = Activity::start();
     activity.say(format!("reading {}", image.display()));
-    let img = c.open(&image)?;
+    let img = c.open(image)?;
     let bytes = c.model_bytes()?;
     activity.say("loading the model");
     let mut ex = c.extractor(&bytes, img.width(), img.height())?;

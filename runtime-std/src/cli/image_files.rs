@@ -121,7 +121,7 @@ mod tests {
         touch(&root.join("a.JPG"));
         touch(&root.join("notes.txt"));
         touch(&root.join("sub/c.pgm"));
-        let files = collect(&[root.clone()]).unwrap();
+        let files = collect(std::slice::from_ref(&root)).unwrap();
         let names: Vec<&str> = files.iter().map(|f| f.name.as_str()).collect();
         assert_eq!(names, ["a.JPG", "b.png", "sub/c.pgm"]);
         assert_eq!(files[2].path, root.join("sub/c.pgm"));
@@ -132,7 +132,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let odd = dir.path().join("photo.bin");
         touch(&odd);
-        let files = collect(&[odd.clone()]).unwrap();
+        let files = collect(std::slice::from_ref(&odd)).unwrap();
         assert_eq!(
             files,
             [ImageFile {

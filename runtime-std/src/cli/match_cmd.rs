@@ -33,8 +33,9 @@ pub struct MatchArgs {
     /// Write keypoints and matches as JSON.
     #[arg(long, value_name = "JSON")]
     json: Option<PathBuf>,
-    /// Match int8 descriptors instead of f32.
-    #[arg(long)]
+    /// Match the int8 descriptors (exact integer dot products) instead of
+    /// the f32 ones. The network's weights are `--precision`.
+    #[arg(long = "int8-descriptors")]
     int8: bool,
     /// Lowe's ratio test on descriptor distances, in (0, 1]: keep a match
     /// only if its distance is below this times the second best's
@@ -85,7 +86,7 @@ fn parse_similarity(s: &str) -> Result<f32, String> {
 }
 
 impl MatchArgs {
-    /// The matcher of `--int8`, `--ratio` and `--min-similarity`.
+    /// The matcher of `--int8-descriptors`, `--ratio` and `--min-similarity`.
     fn matcher(&self) -> Result<Matcher, CliError> {
         let precision = if self.int8 {
             Precision::Int8
@@ -175,7 +176,7 @@ pub fn run(args: &MatchArgs) -> Result<(), CliError> {
         args.b.display(),
         keypoint_count(&fb),
         matches.len(),
-        if args.int8 { " (int8)" } else { "" },
+        if args.int8 { " (int8 descriptors)" } else { "" },
         ms(load),
         sum(|t| t.preprocess),
         sum(|t| t.network),

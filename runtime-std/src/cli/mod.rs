@@ -28,7 +28,7 @@ use std::time::Duration;
 use clap::{Args, Parser, Subcommand};
 use liftfeat::{
     BoardError, BoardProfile, Error, ExtractConfig, Extractor, Features, Image, MatchOptions,
-    Matcher, Model, ModelConfig, Precision, ResizeMode, DEFAULT_MAX_PIXELS,
+    Matcher, Model, ModelConfig, ModelPrecision, Precision, ResizeMode, DEFAULT_MAX_PIXELS,
 };
 
 /// Keypoints kept per image unless `--top-k` says otherwise (the paper's evaluations).
@@ -101,6 +101,11 @@ pub struct ModelArgs {
     /// Cores to pin the board's threads to, e.g. 4-7 or 0,2; `none`: no pinning.
     #[arg(long, value_name = "LIST", requires = "board", value_parser = board_args::parse_cores)]
     cores: Option<board_args::CoreList>,
+    /// Network weights: `fp32`, or `int8`, the quantised model (int8
+    /// convolutions, any size; models/MODEL.md gives its accuracy and
+    /// BENCHMARKS.md its speed) [default: fp32, or the board's].
+    #[arg(long, value_enum, conflicts_with = "model")]
+    precision: Option<PrecisionArg>,
     /// Leave the network's first stages to tract instead of liftfeat's
     /// SIMD kernels (the native stem; same outputs up to rounding).
     #[arg(long)]
@@ -225,7 +230,21 @@ impl ModelArgs {
                 )?;
                 Ok(Cow::Owned(bytes))
             }
-            None => embedded_model(),
+            None => embedded_model(self.precision()),
+        }
+    }
+
+    /// Whether the network comes from the binary (no `--model`).
+    fn model_is_embedded(&self) -> bool {
+        self.model.is_none()
+    }
+
+    /// The embedded weights in force: `--precision`, else the board's, else fp32.
+    fn precision(&self) -> ModelPrecision {
+        match (self.precision, &self.profile) {
+            (Some(p), _) => p.into(),
+            (None, Some(profile)) => profile.model,
+            (None, None) => ModelPrecision::Fp32,
         }
     }
 
@@ -401,7 +420,7 @@ impl CommonArgs {
     }
 }
 
-/// A matcher for the `--int8` flag, on `threads` threads.
+/// A matcher for the `--int8-descriptors` flag, on `threads` threads.
 fn matcher(int8: bool, threads: usize) -> Result<Matcher, CliError> {
     let precision = if int8 {
         Precision::Int8
@@ -416,17 +435,34 @@ fn matcher(int8: bool, threads: usize) -> Result<Matcher, CliError> {
 }
 
 #[cfg(feature = "embedded-model")]
-fn embedded_model() -> Result<Cow<'static, [u8]>, CliError> {
-    liftfeat::verify_embedded_model()?;
-    Ok(Cow::Borrowed(liftfeat::EMBEDDED_MODEL))
+fn embedded_model(precision: ModelPrecision) -> Result<Cow<'static, [u8]>, CliError> {
+    Ok(Cow::Borrowed(liftfeat::embedded_model(precision)?))
 }
 
 #[cfg(not(feature = "embedded-model"))]
-fn embedded_model() -> Result<Cow<'static, [u8]>, CliError> {
+fn embedded_model(_: ModelPrecision) -> Result<Cow<'static, [u8]>, CliError> {
     Err(CliError::Usage(
         "this build has no embedded model (feature `embedded-model` is off): pass --model PATH"
             .into(),
     ))
+}
+
+/// `--precision`: the network's weights.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum PrecisionArg {
+    /// The fp32 model.
+    Fp32,
+    /// The int8 quantised model.
+    Int8,
+}
+
+impl From<PrecisionArg> for ModelPrecision {
+    fn from(p: PrecisionArg) -> Self {
+        match p {
+            PrecisionArg::Fp32 => Self::Fp32,
+            PrecisionArg::Int8 => Self::Int8,
+        }
+    }
 }
 
 /// `--scoring` of the commands that estimate an essential matrix.

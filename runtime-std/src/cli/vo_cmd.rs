@@ -46,8 +46,9 @@ pub struct VoArgs {
     /// Write the estimated poses in KITTI format.
     #[arg(long, value_name = "TXT")]
     poses: Option<PathBuf>,
-    /// Match int8 descriptors instead of f32.
-    #[arg(long)]
+    /// Match the int8 descriptors (exact integer dot products) instead of
+    /// the f32 ones. The network's weights are `--precision`.
+    #[arg(long = "int8-descriptors")]
     int8: bool,
     /// Epipolar (Sampson) inlier threshold of the essential matrix, in pixels.
     #[arg(long, value_name = "PX", default_value_t = ESSENTIAL_THRESHOLD_PX, value_parser = super::parse_pixels)]

@@ -14,6 +14,7 @@ mod graph_match;
 pub mod integrity;
 mod load;
 mod outputs;
+mod precision;
 mod proto_check;
 mod vector_state;
 
@@ -31,6 +32,7 @@ use tract_onnx::prelude::{IntoTValue, TValue, TVec, Tensor, TypedRunnableModel, 
 use crate::error::{Error, Result};
 use crate::native::{normal_head, stem};
 use outputs::{OutputIndex, OutputStore};
+pub use precision::{ModelPrecision, UnknownPrecision};
 
 /// Name of the network input in the exported graph.
 pub const INPUT_NAME: &str = "image";
@@ -222,8 +224,18 @@ impl Model {
     /// recorded digest, otherwise as [`Model::from_bytes`].
     #[cfg(feature = "embedded-model")]
     pub fn embedded(config: ModelConfig) -> Result<Self> {
-        crate::embedded::verify_embedded_model()?;
-        Self::from_bytes(crate::embedded::EMBEDDED_MODEL, config)
+        Self::embedded_with_precision(config, ModelPrecision::Fp32)
+    }
+
+    /// The embedded model of `precision` ([`crate::embedded_model`]) for
+    /// the input size of `config`. The int8 model has no native stem or
+    /// normal head: tract runs all of it.
+    ///
+    /// # Errors
+    /// As [`Model::embedded`].
+    #[cfg(feature = "embedded-model")]
+    pub fn embedded_with_precision(config: ModelConfig, precision: ModelPrecision) -> Result<Self> {
+        Self::from_bytes(crate::embedded::embedded_model(precision)?, config)
     }
 
     /// Compiles an ONNX model for the input size of `config`: the bytes of

@@ -41,8 +41,9 @@ pub(super) struct ReportArgs {
     /// Plot the accuracy curves to a picture (.png, .jpg or .jpeg).
     #[arg(long, value_name = "PICTURE")]
     pub(super) plot: Option<PathBuf>,
-    /// Match int8 descriptors instead of f32.
-    #[arg(long)]
+    /// Match the int8 descriptors (exact integer dot products) instead of
+    /// the f32 ones. The network's weights are `--precision`.
+    #[arg(long = "int8-descriptors")]
     pub(super) int8: bool,
     /// Estimate each homography or pose with sampler seeds 0..N and report
     /// the mean over the seeds with its range: on a small set one seed is
