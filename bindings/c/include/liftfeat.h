@@ -21,6 +21,16 @@
 #define LIFTFEAT_NORMAL_DIM 3
 
 /*
+ [`LiftfeatExtractorOptions::precision`]: the fp32 model (the default).
+ */
+#define LIFTFEAT_PRECISION_FP32 0
+
+/*
+ [`LiftfeatExtractorOptions::precision`]: the int8 quantised model.
+ */
+#define LIFTFEAT_PRECISION_INT8 1
+
+/*
  Outcome of a call. 0 is success.
  */
 typedef enum LiftfeatStatus {
@@ -102,6 +112,11 @@ typedef struct LiftfeatExtractorOptions {
    Largest accepted image, in pixels.
    */
   size_t max_pixels;
+  /*
+   Weights of the embedded model: [`LIFTFEAT_PRECISION_FP32`] or
+   [`LIFTFEAT_PRECISION_INT8`]; must be fp32 with `model_path`.
+   */
+  uint32_t precision;
 } LiftfeatExtractorOptions;
 
 /*

@@ -5,7 +5,9 @@ use std::borrow::Cow;
 use std::ffi::{c_char, CStr};
 use std::path::PathBuf;
 
-use liftfeat::{ExtractConfig, Extractor, Image, ImageView, Model, ModelConfig, PixelFormat};
+use liftfeat::{
+    ExtractConfig, Extractor, Image, ImageView, Model, ModelConfig, ModelPrecision, PixelFormat,
+};
 
 use crate::error::{guard, Failure, LiftfeatStatus};
 use crate::features::LiftfeatFeatures;
@@ -27,7 +29,15 @@ pub struct LiftfeatExtractorOptions {
     pub threads: usize,
     /// Largest accepted image, in pixels.
     pub max_pixels: usize,
+    /// Weights of the embedded model: [`LIFTFEAT_PRECISION_FP32`] or
+    /// [`LIFTFEAT_PRECISION_INT8`]; must be fp32 with `model_path`.
+    pub precision: u32,
 }
+
+/// [`LiftfeatExtractorOptions::precision`]: the fp32 model (the default).
+pub const LIFTFEAT_PRECISION_FP32: u32 = 0;
+/// [`LiftfeatExtractorOptions::precision`]: the int8 quantised model.
+pub const LIFTFEAT_PRECISION_INT8: u32 = 1;
 
 /// Keypoints the default options keep per image.
 const DEFAULT_TOP_K: usize = 4096;
@@ -42,6 +52,7 @@ pub extern "C" fn liftfeat_extractor_options_default() -> LiftfeatExtractorOptio
         threshold: liftfeat::DEFAULT_THRESHOLD,
         threads: 1,
         max_pixels: liftfeat::DEFAULT_MAX_PIXELS,
+        precision: LIFTFEAT_PRECISION_FP32,
     }
 }
 
@@ -133,9 +144,23 @@ pub unsafe extern "C" fn liftfeat_extractor_new(
             // SAFETY: non-null and valid by the caller's contract.
             unsafe { *options }
         };
+        let precision = match o.precision {
+            LIFTFEAT_PRECISION_FP32 => ModelPrecision::Fp32,
+            LIFTFEAT_PRECISION_INT8 => ModelPrecision::Int8,
+            other => {
+                return Err(Failure::argument(format!(
+                    "precision {other}: expected LIFTFEAT_PRECISION_FP32 (0) or \
+                     LIFTFEAT_PRECISION_INT8 (1)"
+                )))
+            }
+        };
         let model: Cow<'static, [u8]> = if o.model_path.is_null() {
-            liftfeat::verify_embedded_model()?;
-            Cow::Borrowed(liftfeat::EMBEDDED_MODEL)
+            Cow::Borrowed(liftfeat::embedded_model(precision)?)
+        } else if precision != ModelPrecision::Fp32 {
+            return Err(Failure::argument(
+                "precision chooses between the embedded models: leave it \
+                 LIFTFEAT_PRECISION_FP32 with model_path (the file is run as it is)",
+            ));
         } else {
             // SAFETY: NUL-terminated by the caller's contract.
             let path = PathBuf::from(unsafe { utf8_arg(o.model_path, "model_path") }?);

@@ -34,6 +34,7 @@ pub use error::{liftfeat_last_error, LiftfeatStatus};
 pub use extractor::{
     liftfeat_extract_file, liftfeat_extract_gray, liftfeat_extractor_free, liftfeat_extractor_new,
     liftfeat_extractor_options_default, LiftfeatExtractor, LiftfeatExtractorOptions,
+    LIFTFEAT_PRECISION_FP32, LIFTFEAT_PRECISION_INT8,
 };
 pub use features::{
     liftfeat_features_descriptors, liftfeat_features_free, liftfeat_features_keypoints,

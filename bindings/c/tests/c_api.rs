@@ -156,6 +156,28 @@ fn the_demo_pair_matches_as_the_library_does() {
 }
 
 #[test]
+fn the_embedded_int8_model_extracts() {
+    let mut o = liftfeat_extractor_options_default();
+    o.precision = LIFTFEAT_PRECISION_INT8;
+    let mut ex = ptr::null_mut();
+    let path = demo("oakd_bedroom_chair_left_160x120.png");
+    let mut f = ptr::null_mut();
+    // SAFETY: valid pointers; the handles are freed at the end.
+    unsafe {
+        assert_eq!(liftfeat_extractor_new(&o, &mut ex), LiftfeatStatus::Ok);
+        assert_eq!(
+            liftfeat_extract_file(ex, path.as_ptr(), &mut f),
+            LiftfeatStatus::Ok
+        );
+        let mut n = 0;
+        assert_eq!(liftfeat_features_len(f, &mut n), LiftfeatStatus::Ok);
+        assert!(n > 10, "{n} keypoints");
+        liftfeat_features_free(f);
+        liftfeat_extractor_free(ex);
+    }
+}
+
+#[test]
 fn a_short_buffer_reports_the_needed_count() {
     let p = extract_demo();
     let mut n = 0;
@@ -234,6 +256,21 @@ fn bad_options_and_files_are_errors_in_the_libraries_words() {
             "{}",
             last_error()
         );
+
+        let mut o = liftfeat_extractor_options_default();
+        o.precision = 7;
+        assert_eq!(
+            liftfeat_extractor_new(&o, &mut ex),
+            LiftfeatStatus::InvalidArgument
+        );
+        assert!(last_error().contains("precision 7"), "{}", last_error());
+        o.precision = LIFTFEAT_PRECISION_INT8;
+        o.model_path = missing.as_ptr();
+        assert_eq!(
+            liftfeat_extractor_new(&o, &mut ex),
+            LiftfeatStatus::InvalidArgument
+        );
+        assert!(last_error().contains("embedded models"), "{}", last_error());
 
         assert_eq!(
             liftfeat_extractor_new(ptr::null(), &mut ex),
