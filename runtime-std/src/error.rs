@@ -179,6 +179,26 @@ pub enum Error {
     /// too few poses, non-finite values).
     #[error("evaluation: {0}")]
     Eval(String),
+    /// A COLMAP database (module `colmap`) could not be opened, read or
+    /// written, or holds what this run would not replace.
+    #[error("COLMAP database {}: {reason}", .path.display())]
+    Database {
+        /// The database file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A line of an image-pair list (module `colmap`) is malformed or names
+    /// an unknown image.
+    #[error("{}, line {line}: {reason}", .path.display())]
+    PairList {
+        /// The pair list.
+        path: PathBuf,
+        /// The line, counted from 1.
+        line: usize,
+        /// What is wrong and what was expected.
+        reason: String,
+    },
     /// A thread pool for the network could not be created.
     #[error("cannot create a {threads}-thread pool: {reason}")]
     ThreadPool {

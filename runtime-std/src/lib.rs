@@ -35,6 +35,7 @@
 //! | [`geometry`] | robust homography, essential matrix + relative pose, fundamental matrix; rigid transforms and trajectory alignment (ATE, RPE) |
 //! | `eval` (feature `eval`) | benchmark layouts (HPatches, pose pairs, KITTI poses) and their metrics |
 //! | [`vo`] | frame-to-frame visual odometry (essential matrix, chained poses) |
+//! | `colmap` (feature `colmap`) | writes features, matches and two-view geometries into a COLMAP database |
 //! | [`board`] | per-board runtime defaults (`boards/*.toml`): threads, core pinning, input size, top-k, tract settings |
 //!
 //! # Threads
@@ -67,10 +68,15 @@
 //! - `eval`: the `eval` module, readers of the benchmark layouts (HPatches,
 //!   pose pairs, KITTI poses) and their metrics; off for library users who
 //!   only extract and match.
-//! - `cli` (default): the `liftfeat` command-line tool (enables `eval`).
+//! - `colmap`: the `colmap` module, a writer of COLMAP databases (bundles
+//!   SQLite through rusqlite).
+//! - `cli` (default): the `liftfeat` command-line tool (enables `eval` and
+//!   `colmap`).
 #![deny(missing_docs)]
 
 pub mod board;
+#[cfg(feature = "colmap")]
+pub mod colmap;
 #[cfg(feature = "embedded-model")]
 mod embedded;
 pub mod error;

@@ -11,7 +11,7 @@ use super::trust;
 /// Inlier threshold on the Sampson distance, in pixels: the essential
 /// matrix's threshold of the evaluation, for keypoints that are accurate to
 /// about a pixel.
-const FUNDAMENTAL_THRESHOLD_PX: f64 = 1.0;
+pub(super) const FUNDAMENTAL_THRESHOLD_PX: f64 = 1.0;
 
 /// The fundamental matrix estimated from a match set.
 #[derive(Serialize, Debug)]

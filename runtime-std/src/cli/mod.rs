@@ -3,6 +3,7 @@
 mod activity;
 mod bench_cmd;
 mod board_args;
+mod colmap_cmd;
 mod compile_cmd;
 mod eval_cmd;
 mod extract_cmd;
@@ -79,6 +80,9 @@ enum Command {
     Vo(vo_cmd::VoArgs),
     /// Compile a model for one input size: a file `--model` loads faster.
     Compile(compile_cmd::CompileArgs),
+    /// Write the features and verified matches of a folder of images into a
+    /// COLMAP database, for `colmap mapper` or `pycolmap.incremental_mapping`.
+    Colmap(colmap_cmd::ColmapArgs),
 }
 
 /// How the network is loaded and run: every subcommand takes these.
@@ -180,6 +184,7 @@ pub fn run() -> Result<(), CliError> {
         Command::Eval(a) => eval_cmd::run(&a),
         Command::Vo(a) => vo_cmd::run(&a),
         Command::Compile(a) => compile_cmd::run(&a),
+        Command::Colmap(a) => colmap_cmd::run(&a),
     }
 }
 
@@ -193,6 +198,7 @@ impl Command {
             Command::Bench(a) => &mut a.common,
             Command::Eval(a) => eval_cmd::common_mut(a),
             Command::Vo(a) => &mut a.common,
+            Command::Colmap(a) => &mut a.common,
             Command::Compile(a) => {
                 a.net.apply_board(None)?;
                 a.net.note_thread_clamp();

@@ -1,11 +1,16 @@
 //! Output paths, checked before any work: their folder must exist, and a
-//! picture's format follows its extension.
+//! picture's format follows its extension. Also the image files of an input
+//! folder.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use image::ImageFormat;
+use liftfeat::Error;
 
 use super::CliError;
+
+/// Image file extensions read from a folder, lower case.
+pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "ppm", "pgm", "pnm"];
 
 /// Picture extensions and their formats, lower case.
 const PICTURE_FORMATS: [(&str, ImageFormat); 3] = [
@@ -88,6 +93,30 @@ pub fn check_outputs(outputs: &[(&str, Option<&Path>)]) -> Result<(), CliError> 
         }
     }
     Ok(())
+}
+
+/// The files of `dir` (not its subfolders) with an image extension
+/// ([`IMAGE_EXTENSIONS`], any case), sorted by name.
+///
+/// # Errors
+/// [`Error::EvalData`] if the folder cannot be read.
+pub fn image_files(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
+    let data = |reason: String| Error::EvalData {
+        path: dir.to_path_buf(),
+        reason,
+    };
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| data(e.to_string()))? {
+        let path = entry.map_err(|e| data(e.to_string()))?.path();
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        if path.is_file() && ext.is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.as_str())) {
+            out.push(path);
+        }
+    }
+    out.sort();
+    Ok(out)
 }
 
 #[cfg(test)]

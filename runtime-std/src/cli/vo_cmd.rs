@@ -14,10 +14,8 @@ use serde::Serialize;
 use super::eval_cmd::progress;
 use super::eval_cmd::PERCENT;
 use super::plot::{save_chart, Chart, Series};
-use super::{matcher, output, trust, CliError, CommonArgs};
+use super::{matcher, output, paths, trust, CliError, CommonArgs};
 
-/// Frame file extensions, lower case.
-const FRAME_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "ppm", "pgm", "pnm"];
 /// File with `fx fy cx cy` read when `--intrinsics` is not given.
 const INTRINSICS_FILE: &str = "intrinsics.txt";
 
@@ -83,33 +81,23 @@ fn intrinsics_values(text: &str, sep: char) -> Result<[f64; 4], String> {
     }
 }
 
-fn parse_intrinsics(s: &str) -> Result<[f64; 4], String> {
+/// `--intrinsics FX,FY,CX,CY`.
+pub(super) fn parse_intrinsics(s: &str) -> Result<[f64; 4], String> {
     intrinsics_values(s, ',')
 }
 
 /// The frames of `dir`: files with an image extension, sorted by name.
 fn frames(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
-    let data = |reason: String| Error::EvalData {
-        path: dir.to_path_buf(),
-        reason,
-    };
-    let mut out = Vec::new();
-    for entry in std::fs::read_dir(dir).map_err(|e| data(e.to_string()))? {
-        let path = entry.map_err(|e| data(e.to_string()))?.path();
-        let ext = path
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase());
-        if path.is_file() && ext.is_some_and(|e| FRAME_EXTENSIONS.contains(&e.as_str())) {
-            out.push(path);
-        }
-    }
-    out.sort();
+    let out = paths::image_files(dir)?;
     if out.len() < 2 {
-        return Err(data(format!(
-            "visual odometry needs at least 2 frames ({}), found {}",
-            FRAME_EXTENSIONS.join(", "),
-            out.len()
-        ))
+        return Err(Error::EvalData {
+            path: dir.to_path_buf(),
+            reason: format!(
+                "visual odometry needs at least 2 frames ({}), found {}",
+                paths::IMAGE_EXTENSIONS.join(", "),
+                out.len()
+            ),
+        }
         .into());
     }
     Ok(out)
