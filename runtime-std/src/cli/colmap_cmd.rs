@@ -97,10 +97,22 @@ struct Totals {
     inliers: usize,
 }
 
-/// Runs `liftfeat colmap`.
+/// Runs `liftfeat colmap`; a database file this run created is removed
+/// again when the run fails.
 pub fn run(args: &ColmapArgs) -> Result<(), CliError> {
-    let c = &args.common;
     paths::check_output("--database", &args.database)?;
+    let fresh = !args.database.exists();
+    let result = write(args);
+    if result.is_err() && fresh {
+        // Only the empty file of a rolled-back transaction is left there.
+        let _ = std::fs::remove_file(&args.database);
+    }
+    result
+}
+
+/// Extracts, matches, verifies and writes the database.
+fn write(args: &ColmapArgs) -> Result<(), CliError> {
+    let c = &args.common;
     let files = paths::image_files(&args.dir)?;
     let names = image_names(&args.dir, &files)?;
     if names.len() < 2 {
