@@ -15,7 +15,8 @@ fx fy cx cy with pixel centres at integers), it builds two databases:
 runs `pycolmap.incremental_mapping` with the same options on each, and
 reports, for the largest model: registered images, 3D points, mean track
 length, mean reprojection error, and the camera poses against the ground
-truth after a similarity alignment (Umeyama) of the camera centres: mean and
+truth after a similarity alignment (rotation: the mean rotation offset of the
+cameras; scale and translation: least squares on the centres): mean and
 largest rotation error (degrees) and position error as a fraction of the
 trajectory length. `--single-camera` shares one camera of unknown
 intrinsics between the images; `--known-intrinsics` gives both the PINHOLE camera of
@@ -56,18 +57,28 @@ def read_kitti_poses(path: Path) -> list[np.ndarray]:
     return poses
 
 
-def umeyama(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """(s, R, t) minimising sum |s R src_i + t - dst_i|^2 over N x 3 point sets."""
-    mu_s, mu_d = src.mean(0), dst.mean(0)
-    a, b = src - mu_s, dst - mu_d
-    u, sig, vt = np.linalg.svd(b.T @ a / len(src))
+def project_to_rotation(m: np.ndarray) -> np.ndarray:
+    """The rotation matrix nearest to the 3x3 matrix `m` (Frobenius norm)."""
+    u, _, vt = np.linalg.svd(m)
     d = np.eye(3)
-    if np.linalg.det(u) * np.linalg.det(vt) < 0:
-        d[2, 2] = -1.0
-    r = u @ d @ vt
-    var = (a ** 2).sum() / len(src)
-    s = float(np.trace(np.diag(sig) @ d) / var)
-    return s, r, mu_d - s * r @ mu_s
+    d[2, 2] = np.sign(np.linalg.det(u @ vt))
+    return u @ d @ vt
+
+
+def similarity(est_c2w: list[np.ndarray], gt_c2w: list[np.ndarray]) -> tuple[float, np.ndarray, np.ndarray]:
+    """(s, R, t) taking the estimated world to the true one.
+
+    R is the chordal mean of the cameras' rotation offsets (gt R_i est R_i^T),
+    well defined even when the centres lie on a line, as on a forward-moving
+    sequence; s and t then fit the centres by least squares.
+    """
+    r = project_to_rotation(sum(g[:3, :3] @ e[:3, :3].T for e, g in zip(est_c2w, gt_c2w)))
+    src = np.array([e[:3, 3] for e in est_c2w])
+    dst = np.array([g[:3, 3] for g in gt_c2w])
+    a = (r @ (src - src.mean(0)).T).T
+    b = dst - dst.mean(0)
+    s = float((a * b).sum() / (a * a).sum())
+    return s, r, dst.mean(0) - s * r @ src.mean(0)
 
 
 def rotation_angle_deg(r: np.ndarray) -> float:
@@ -78,16 +89,17 @@ def rotation_angle_deg(r: np.ndarray) -> float:
 def pose_errors(est_c2w: dict[int, np.ndarray], gt_c2w: list[np.ndarray]) -> dict:
     """Rotation and position errors of the registered cameras (index -> 4x4 c2w).
 
-    The estimated centres are aligned to the true ones by a similarity;
+    The estimated model is aligned to the truth by a similarity (see
+    `similarity`);
     position errors are relative to the length of the true trajectory (sum of
     the steps between consecutive true centres).
     """
     idx = sorted(est_c2w)
     if len(idx) < 3:
         return {}
+    s, r, t = similarity([est_c2w[i] for i in idx], [gt_c2w[i] for i in idx])
     src = np.array([est_c2w[i][:3, 3] for i in idx])
     dst = np.array([gt_c2w[i][:3, 3] for i in idx])
-    s, r, t = umeyama(src, dst)
     centres = np.array([gt[:3, 3] for gt in gt_c2w])
     length = float(np.linalg.norm(np.diff(centres, axis=0), axis=1).sum())
     pos = np.linalg.norm((s * (r @ src.T)).T + t - dst, axis=1) / length

@@ -28,15 +28,22 @@ def _rotation(axis, deg):
     return np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * k @ k
 
 
-def test_umeyama_recovers_a_similarity():
-    rng = np.random.default_rng(0)
-    src = rng.normal(size=(10, 3))
-    r = _rotation([1, 2, 3], 40)
-    dst = (2.5 * (r @ src.T)).T + [1.0, -2.0, 0.5]
-    s, r_est, t = cc.umeyama(src, dst)
+def test_similarity_is_found_from_collinear_centres():
+    g = np.eye(4)
+    g[:3, :3] = _rotation([1, 2, 3], 40)
+    g[:3, 3] = [1.0, -2.0, 0.5]
+    gt, est = [], []
+    for i in range(4):
+        c2w = np.eye(4)
+        c2w[:3, :3] = _rotation([0, 1, 0], 3 * i)
+        c2w[:3, 3] = [0.0, 0.0, float(i)]
+        gt.append(c2w)
+        e = np.linalg.inv(g) @ c2w
+        e[:3, 3] /= 2.5
+        est.append(e)
+    s, r, t = cc.similarity(est, gt)
     assert s == pytest.approx(2.5)
-    np.testing.assert_allclose(r_est, r, atol=1e-9)
-    np.testing.assert_allclose(t, [1.0, -2.0, 0.5], atol=1e-9)
+    np.testing.assert_allclose(r, g[:3, :3], atol=1e-9)
 
 
 def test_pose_errors_vanish_for_a_similar_trajectory():

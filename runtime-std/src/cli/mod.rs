@@ -57,8 +57,8 @@ const MS_PER_S: f64 = 1e3;
 /// Images larger than `--max-side` (default 1600) are scaled down for the
 /// network, smaller ones up with `--min-side`; keypoints are always in
 /// original pixels. Progress goes to stderr only when it is a terminal:
-/// `vo`, `eval` and `bench` show a bar, `extract` and `match` a spinner
-/// that says what runs.
+/// `vo`, `eval`, `bench` and `colmap` show a bar, `extract` and `match` a
+/// spinner that says what runs.
 #[derive(Parser, Debug)]
 #[command(name = "liftfeat", version, about)]
 pub struct Cli {
