@@ -5,10 +5,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use super::paths::{has_image_extension, IMAGE_EXTENSIONS};
 use super::CliError;
 
-/// File extensions read as images (compared in lower case).
-pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "ppm", "pgm", "pnm"];
 
 /// One image of a batch.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -19,13 +18,6 @@ pub struct ImageFile {
     /// (`/`-separated, as COLMAP and HLoc name images), or the file name of
     /// an image given directly.
     pub name: String,
-}
-
-/// Whether `path` has one of the [`IMAGE_EXTENSIONS`].
-pub fn has_image_extension(path: &Path) -> bool {
-    path.extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.as_str()))
 }
 
 /// The images of `inputs`: a file is taken as it is (whatever its

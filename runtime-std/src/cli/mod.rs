@@ -3,6 +3,7 @@
 mod activity;
 mod bench_cmd;
 mod board_args;
+mod colmap_cmd;
 mod compile_cmd;
 mod eval_cmd;
 mod extract_batch;
@@ -58,8 +59,8 @@ const MS_PER_S: f64 = 1e3;
 /// Images larger than `--max-side` (default 1600) are scaled down for the
 /// network, smaller ones up with `--min-side`; keypoints are always in
 /// original pixels. Progress goes to stderr only when it is a terminal:
-/// `vo`, `eval` and `bench` show a bar, `extract` and `match` a spinner
-/// that says what runs.
+/// `vo`, `eval`, `bench` and `colmap` show a bar, `extract` and `match` a
+/// spinner that says what runs.
 #[derive(Parser, Debug)]
 #[command(name = "liftfeat", version, about)]
 pub struct Cli {
@@ -81,6 +82,9 @@ enum Command {
     Vo(vo_cmd::VoArgs),
     /// Compile a model for one input size: a file `--model` loads faster.
     Compile(compile_cmd::CompileArgs),
+    /// Write the features and verified matches of a folder of images into a
+    /// COLMAP database, for `colmap mapper` or `pycolmap.incremental_mapping`.
+    Colmap(colmap_cmd::ColmapArgs),
 }
 
 /// How the network is loaded and run: every subcommand takes these.
@@ -187,6 +191,7 @@ pub fn run() -> Result<(), CliError> {
         Command::Eval(a) => eval_cmd::run(&a),
         Command::Vo(a) => vo_cmd::run(&a),
         Command::Compile(a) => compile_cmd::run(&a),
+        Command::Colmap(a) => colmap_cmd::run(&a),
     }
 }
 
@@ -200,6 +205,7 @@ impl Command {
             Command::Bench(a) => &mut a.common,
             Command::Eval(a) => eval_cmd::common_mut(a),
             Command::Vo(a) => &mut a.common,
+            Command::Colmap(a) => &mut a.common,
             Command::Compile(a) => {
                 a.net.apply_board(None)?;
                 a.net.note_thread_clamp();
