@@ -4,6 +4,9 @@
 //! the runtime's matcher splits the work). Each benchmark name ends with the
 //! instruction set the kernel choice reported. Run with `--features std`:
 //! without it there is no CPUID probe and only the build's own kernels run.
+//! `LIFTFEAT_BENCH_ISA=avx2` (any name `Isa::parse` accepts) runs the int8
+//! cases at that cap only, e.g. to time the AVX2 kernels alone on an
+//! AVX-512 machine.
 #![allow(clippy::unwrap_used)] // A bench setup that fails should stop loudly.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -18,6 +21,8 @@ const KEYPOINTS: usize = 4096;
 const DIM: usize = 64;
 /// Threads (row parts) of the threaded case.
 const THREADS: usize = 2;
+/// The variable naming the one int8 cap to run (all caps when unset).
+const ISA_VAR: &str = "LIFTFEAT_BENCH_ISA";
 
 /// Deterministic pseudo-random unit vectors (xorshift32).
 fn unit_vectors(count: usize, mut state: u32) -> Vec<f32> {
@@ -72,7 +77,11 @@ fn bench(c: &mut Criterion) {
         bench
             .iter(|| match_f32(black_box(&a), black_box(&b), DIM, &cfg, &mut ws, &mut out).unwrap())
     });
-    for cap in [Isa::Avx512, Isa::Avx2] {
+    let caps = match std::env::var(ISA_VAR) {
+        Ok(name) => vec![name.parse::<Isa>().unwrap()],
+        Err(_) => vec![Isa::Avx512, Isa::Avx2],
+    };
+    for cap in caps {
         set_max_isa(cap);
         let isa = active_isa_i8(DIM);
         if cap != Isa::Avx512 && isa != cap {

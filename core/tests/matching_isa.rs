@@ -177,6 +177,62 @@ fn every_host_isa_matches_quantized_units() {
     }
 }
 
+/// Deterministic int8 rows from the small alphabet `-3..=3` (many ties),
+/// every `spike_every`-th row with one component of `spike` (xorshift32).
+fn spiky_rows(count: usize, dim: usize, spike_every: usize, spike: i8, mut state: u32) -> Vec<i8> {
+    let mut v = Vec::with_capacity(count * dim);
+    for _ in 0..count * dim {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        v.push((state % 7) as i8 - 3);
+    }
+    for (r, row) in v.chunks_exact_mut(dim).enumerate() {
+        if r % spike_every == 0 {
+            row[r % dim] = if r % 2 == 0 { spike } else { -spike };
+        }
+    }
+    v
+}
+
+/// Many column blocks, partial panels and row tiles, ties everywhere, and
+/// rows of `a` inside and outside the range of the AVX2 tile's biased form
+/// (`-64..64`), so register tiles of both forms meet the same columns; at
+/// every level this CPU has, in one call and in row parts.
+#[test]
+fn every_host_isa_matches_ties_and_wide_components() {
+    for (n, m, dim, every) in [
+        (301, 1100, DESCRIPTOR_DIM, 7),
+        (133, 700, 61, 3),
+        (90, 530, 124, 11),
+    ] {
+        for spike in [64i8, -64, 100, 127] {
+            let a = spiky_rows(n, dim, every, spike, 0x1357_9bdf ^ dim as u32);
+            let b = spiky_rows(m, dim, every + 2, spike, 0x2468_ace0 ^ n as u32);
+            for cfg in [
+                MatchConfig::default(),
+                MatchConfig::new().with_min_cossim(0.0).with_ratio(1.0),
+            ] {
+                let want = naive(&i8_sim(&a, &b, dim), &cfg);
+                let _cap = Capped::take();
+                for isa in host_levels() {
+                    set_max_isa(isa);
+                    assert_eq!(
+                        run_i8(&a, &b, dim, &cfg),
+                        want,
+                        "{isa} n {n} m {m} dim {dim} spike {spike}"
+                    );
+                    assert_eq!(
+                        run_i8_parts(&a, &b, dim, &cfg),
+                        want,
+                        "{isa} parts dim {dim}"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// The reported level is what the cap allows and the CPU has: the capped
 /// level itself where the CPU has it (int8 `dim <= 128`), scalar past the
 /// tiled dimensions on x86-64.

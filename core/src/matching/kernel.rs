@@ -130,6 +130,24 @@ pub(crate) trait Kernel {
         groups: usize,
         panel: &[u32],
     ) -> [[Self::Score; C]; R];
+    /// Scores rows `i0..i0 + R` (packed in `a`) against one packed panel
+    /// and offers them to the row bests `rows` and the column bests `cols`,
+    /// as [`offer_tile`] does; kernels may fuse the two, keeping the scores
+    /// in registers.
+    #[inline(always)]
+    fn sweep_panel<const R: usize, const C: usize>(
+        a: &[RowWords; R],
+        groups: usize,
+        panel: &[u32],
+        rows: &mut [RowBest<Self::Score>; R],
+        cols: PanelCols<'_>,
+        i0: usize,
+    ) where
+        Self: Sized,
+    {
+        let s = Self::tile::<R, C>(a, groups, panel);
+        offer_tile::<Self, R, C>(&s, rows, cols, i0);
+    }
     /// Offers a tile's scores of rows `i0..i0 + R` (in that order) to the
     /// bests of its `C` columns; kernels may vectorise it.
     #[inline(always)]
@@ -166,6 +184,51 @@ impl<S: Copy + PartialOrd> RowBest<S> {
             self.idx = j;
         } else if s > self.second {
             self.second = s;
+        }
+    }
+}
+
+/// The column bests of one panel: columns `j0..j0 + best.len()`, at most
+/// the tile's `C` (fewer in the last, partial panel of a block).
+pub(crate) struct PanelCols<'w> {
+    /// The panel's first column.
+    pub(crate) j0: usize,
+    /// Best score of each valid column, as a word.
+    pub(crate) best: &'w mut [u32],
+    /// Row of each best.
+    pub(crate) idx: &'w mut [u32],
+}
+
+/// Offers an `R x C` tile of scores of rows `i0..` against `cols` to the
+/// row bests `rows` (columns ascending) and to the column bests (rows
+/// ascending); scores of columns past the valid ones are ignored.
+#[inline(always)]
+pub(crate) fn offer_tile<K: Kernel, const R: usize, const C: usize>(
+    s: &[[K::Score; C]; R],
+    rows: &mut [RowBest<K::Score>; R],
+    cols: PanelCols<'_>,
+    i0: usize,
+) {
+    let valid = cols.best.len().min(C);
+    for (row, srow) in rows.iter_mut().zip(s.iter()) {
+        let second = row.second;
+        // Almost every tile is rejected here, by one vector compare.
+        if srow.iter().fold(false, |any, &v| any | (v > second)) {
+            for (c, &v) in srow.iter().enumerate().take(valid) {
+                row.offer(v, (cols.j0 + c) as u32);
+            }
+        }
+    }
+    match (
+        <&mut [u32; C]>::try_from(&mut *cols.best),
+        <&mut [u32; C]>::try_from(&mut *cols.idx),
+    ) {
+        (Ok(cb), Ok(ci)) => K::offer_tile_cols::<R, C>(s, cb, ci, i0),
+        _ => {
+            // The last, partial panel.
+            for (r, srow) in s.iter().enumerate() {
+                offer_cols::<K>(srow, cols.best, cols.idx, i0 + r);
+            }
         }
     }
 }

@@ -10,7 +10,7 @@
 //! `i`, and only a strictly greater score replaces a best, so ties keep the
 //! lowest index.
 
-use super::kernel::{offer_cols, Kernel, RowBest, MAX_COL_TILE, PANEL_GROUPS};
+use super::kernel::{Kernel, PanelCols, RowBest, MAX_COL_TILE, PANEL_GROUPS};
 use super::workspace::Split;
 
 /// Largest panels (`PANEL_GROUPS x MAX_COL_TILE` words) per stack block:
@@ -139,33 +139,12 @@ fn rows<K: Kernel, const R: usize, const C: usize>(
             break;
         }
         let valid = (block.je - j0).min(C);
-        let s = K::tile::<R, C>(&aw, block.groups, panel);
-        for (row, srow) in best.iter_mut().zip(s.iter()) {
-            let second = row.second;
-            // Almost every tile is rejected here, by one vector compare.
-            if srow.iter().fold(false, |any, &v| any | (v > second)) {
-                for (c, &v) in srow.iter().enumerate().take(valid) {
-                    row.offer(v, (j0 + c) as u32);
-                }
-            }
-        }
-        let cols = j0..j0 + valid;
-        match (
-            <&mut [u32; C]>::try_from(&mut ws.col_best[cols.clone()]),
-            <&mut [u32; C]>::try_from(&mut ws.col_idx[cols.clone()]),
-        ) {
-            (Ok(cb), Ok(ci)) => K::offer_tile_cols::<R, C>(&s, cb, ci, i0),
-            _ => {
-                // The last, partial panel.
-                for (r, srow) in s.iter().enumerate() {
-                    let (cb, ci) = (
-                        &mut ws.col_best[cols.clone()],
-                        &mut ws.col_idx[cols.clone()],
-                    );
-                    offer_cols::<K>(srow, cb, ci, i0 + r);
-                }
-            }
-        }
+        let cols = PanelCols {
+            j0,
+            best: &mut ws.col_best[j0..j0 + valid],
+            idx: &mut ws.col_idx[j0..j0 + valid],
+        };
+        K::sweep_panel::<R, C>(&aw, block.groups, panel, &mut best, cols, i0);
     }
     for (r, row) in best.iter().enumerate() {
         ws.row_best[i0 + r] = K::to_word(row.best);

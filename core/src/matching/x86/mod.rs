@@ -8,6 +8,8 @@
 mod cols;
 pub(super) mod detect;
 pub(super) mod f32_avx;
+mod fused_ymm;
+mod i8_avx2_mac;
 pub(super) mod i8_avx2_pmaddubsw;
 pub(super) mod i8_avx2_pmaddwd;
 pub(super) mod i8_avx512_vnni;
