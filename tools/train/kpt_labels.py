@@ -66,23 +66,30 @@ class KeypointLabeler:
             from tools.eval.aliked import AlikedTeacher
             self.aliked = AlikedTeacher()
 
-    def _labels(self, hm: torch.Tensor, threshold: float, h_1to2, b: int) -> torch.Tensor:
+    def _adapted(self, hm: torch.Tensor, h_1to2, b: int, allowed) -> torch.Tensor:
+        """The pair-averaged map (with `pair_labels`), cleared where no keypoint is allowed."""
         if self.pair_labels and h_1to2 is not None:
             hm = adapt_pairs(hm, h_1to2, b)
-        return heatmap_labels(hm, threshold)
+        return hm if allowed is None else hm * allowed.to(hm.dtype)
+
+    def _labels(self, hm: torch.Tensor, threshold: float, h_1to2, b: int, allowed=None) -> torch.Tensor:
+        return heatmap_labels(self._adapted(hm, h_1to2, b, allowed), threshold)
 
     @torch.no_grad()
-    def __call__(self, x: torch.Tensor, t_logits: torch.Tensor, h_1to2=None, b: int = 0) -> torch.Tensor:
-        """Labels of `x` (2B x 1 x H x W: views 1 then views 2) given XFeat's logits on it."""
+    def __call__(self, x: torch.Tensor, t_logits: torch.Tensor, h_1to2=None, b: int = 0,
+                 allowed: torch.Tensor | None = None) -> torch.Tensor:
+        """Labels of `x` (2B x 1 x H x W: views 1 then views 2) given XFeat's logits on it.
+
+        `allowed` (2B x 1 x H x W bool, `tools.train.border.allowed_mask`)
+        clears the teacher maps outside it first: no label there.
+        """
         if self.source == "xfeat":
-            return self._labels(heatmap(t_logits), self.threshold, h_1to2, b)
-        hm = self.aliked.heatmap(x)
-        if self.pair_labels and h_1to2 is not None:
-            hm = adapt_pairs(hm, h_1to2, b)
+            return self._labels(heatmap(t_logits), self.threshold, h_1to2, b, allowed)
+        hm = self._adapted(self.aliked.heatmap(x), h_1to2, b, allowed)
         self.shape = shape_targets(hm)
         ali = heatmap_labels(hm, self.aliked_threshold)
         self.shape_labels = ali
         if self.source == "aliked":
             return ali
-        xf = self._labels(heatmap(t_logits), self.threshold, h_1to2, b)
+        xf = self._labels(heatmap(t_logits), self.threshold, h_1to2, b, allowed)
         return torch.where(ali != NO_KEYPOINT, ali, xf)

@@ -3,12 +3,16 @@
     python -m tools.train.train --out runs/NAME [--resume] [--steps N]
         [--crop 256] [--batch 8] [--threads 1] [--images data/train_images]
         [--rendered-pairs 2] [--depth-dir DIR --depth-pairs 2]
+        [--border-band 4 --pad-share 0.25 --weights "...,kpt_border=1"]
 
 Every step draws a seeded batch of pairs (a pure function of seed and step),
 runs the student on both views, the frozen teacher on both views, and
 minimises the weighted sum of the losses in tools.train.losses. With
 --rendered-pairs / --depth-dir each step adds pairs with normal labels
-(tools.train.depth_pairs) and the normal angular loss on them. Writes
+(tools.train.depth_pairs) and the normal angular loss on them. With
+--border-band / --pad-share the image borders carry no keypoint
+(tools.train.border): no label within the band or in the padding that some
+views get, and the `kpt_border` term on the keypoint mass there. Writes
 runs/NAME/last.pth (resume point), best.pth (plain state_dict with the best
 held-out accuracy) and log.jsonl.
 """
@@ -32,6 +36,7 @@ from tools.liftfeat.model import LiftFeat, TrainOutputs
 from tools.render.homography_pairs import HELDOUT_CROP, HELDOUT_PAIRS, PairBatch, heldout_pairs, make_batch
 
 from . import checkpoint, losses
+from .border import BORDER_BAND, allowed_mask, border_loss, pad_rng, pad_views
 from .depth_pairs import append, load_depth_dir, normal_pairs
 from .kpt_labels import ALIKED_LABEL_THRESHOLD, SOURCES, KeypointLabeler
 from .pair_labels import repeatability_loss
@@ -67,6 +72,8 @@ class LossWeights:
     kpt_repeat: float = 0.0
     #: Where in each ALIKED-labelled cell (losses.keypoint_shape); needs ALIKED labels.
     kpt_shape: float = 0.0
+    #: Keypoint mass within --border-band of the border or in the padding (border.border_loss).
+    kpt_border: float = 0.0
 
 
 def parse_weights(text: str) -> LossWeights:
@@ -155,6 +162,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--heldout-dir", type=Path,
                    help="draw the held-out monitoring pairs (and best.pth) from these images, e.g. "
                         "data/val_images, instead of the held-out photos that tools.eval.evaluate uses")
+    p.add_argument("--border-band", type=int, default=0,
+                   help=f"no keypoint label, and the kpt_border term, within this many px of each "
+                        f"image's border (the runtime's margin: {BORDER_BAND}; 0: off)")
+    p.add_argument("--pad-share", type=float, default=0.0,
+                   help="probability that a view gets 0-31 zero rows / columns at the bottom / right, "
+                        "as the pipeline pads to multiples of 32; no keypoint there either (0: off)")
     p.add_argument("--heldout-pairs", type=int, default=HELDOUT_PAIRS)
     p.add_argument("--heldout-crop", type=int, default=HELDOUT_CROP)
     args = p.parse_args(argv)
@@ -162,6 +175,10 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error("--crop must be a positive multiple of 32")
     if args.rendered_pairs < 0 or args.depth_pairs < 0:
         p.error("--rendered-pairs and --depth-pairs must be >= 0")
+    if args.border_band < 0 or not 0.0 <= args.pad_share <= 1.0:
+        p.error("--border-band must be >= 0 and --pad-share in [0, 1]")
+    if args.weights.kpt_border != 0.0 and not (args.border_band or args.pad_share):
+        p.error("kpt_border needs --border-band or --pad-share")
     return args
 
 
@@ -177,17 +194,20 @@ def learning_rate(base: float, step: int, decay_steps: int) -> float:
 
 def batch_losses(model: LiftFeat, teacher: XFeatDense, batch: PairBatch,
                  gen: torch.Generator, w: LossWeights, bf16: bool = True,
-                 labeler: KeypointLabeler | None = None) -> tuple[torch.Tensor, dict]:
+                 labeler: KeypointLabeler | None = None,
+                 allowed: torch.Tensor | None = None) -> tuple[torch.Tensor, dict]:
     """Total loss and its named parts for one batch (student under bf16 autocast if `bf16`).
 
     The keypoint NLL labels come from `labeler` (tools.train.kpt_labels;
-    default: XFeat's keypoints).
+    default: XFeat's keypoints). `allowed` (2B x 1 x S x S bool,
+    tools.train.border.allowed_mask) clears the labels outside it and adds
+    the `kpt_border` term.
     """
     b = batch.img1.shape[0]
     x = torch.cat([batch.img1, batch.img2])
     t_desc, t_logits = teacher(x)
     labeler = labeler or KeypointLabeler()
-    labels = labeler(x, t_logits, batch.h_1to2, b)
+    labels = labeler(x, t_logits, batch.h_1to2, b, allowed)
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
         out = model.forward_train(x.contiguous(memory_format=torch.channels_last))
     out = TrainOutputs(*(t.float() for t in (out.raw, out.logits, out.normals, out.lifted, out.lifted_cells)))
@@ -206,6 +226,8 @@ def batch_losses(model: LiftFeat, teacher: XFeatDense, batch: PairBatch,
     parts["desc_lifted"] = losses.pair_descriptor_loss(lifted[:b], lifted[b:], batch.idx1, batch.idx2)
     raw = losses.cells(out.raw)
     parts["desc_raw"] = losses.pair_descriptor_loss(raw[:b], raw[b:], batch.idx1, batch.idx2)
+    if allowed is not None:
+        parts["kpt_border"] = border_loss(out.logits, allowed)
     if batch.normals is not None:
         parts["normal"] = losses.normal_angular_loss(out.normals, batch.normals, batch.normal_valid)
     # Zero-weight terms stay in the log but out of the graph, so that backward
@@ -293,7 +315,11 @@ def main(argv=None) -> None:
         if args.rendered_pairs or depth_count:
             batch = append(batch, normal_pairs(args.seed, step, args.crop, textures, args.rendered_pairs,
                                                depth_items, depth_count))
-        total, parts = batch_losses(model, teacher, batch, gen, weights, bf16, labeler)
+        allowed = None
+        if args.border_band or args.pad_share:
+            batch, content = pad_views(batch, pad_rng(args.seed, step), args.pad_share)
+            allowed = allowed_mask(content, (args.crop, args.crop), args.border_band)
+        total, parts = batch_losses(model, teacher, batch, gen, weights, bf16, labeler, allowed)
         opt.zero_grad(set_to_none=True)
         total.backward()
         gnorm = float(torch.nn.utils.clip_grad_norm_(trainable, GRAD_CLIP))
