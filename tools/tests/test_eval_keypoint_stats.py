@@ -30,4 +30,4 @@ def test_find_images_takes_folders_and_files(tmp_path):
     for name in ("d/a.png", "d/b.txt", "c.jpg"):
         (tmp_path / name).write_bytes(b"")
     found = ks.find_images([tmp_path / "d", tmp_path / "c.jpg", tmp_path / "d"])
-    assert [p.name for p in found] == ["a.png", "c.jpg"]
+    assert [p.relative_to(tmp_path).as_posix() for p in found] == ["c.jpg", "d/a.png"]
