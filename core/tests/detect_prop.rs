@@ -6,7 +6,7 @@
 mod detect_support;
 
 use detect_support::{heatmap, reference_from_heatmap, run_detect, sort_ranked, PIXELS};
-use liftfeat_core::detect::{DetectConfig, DetectMode, SubPixel};
+use liftfeat_core::detect::{DetectConfig, DetectMode, PeakTies, SubPixel};
 use liftfeat_core::error::{CapacityError, Error};
 use liftfeat_core::view::{GridSize, Logits, LogitsView, QuantLogitsView};
 use liftfeat_core::{CELL, KEYPOINT_CHANNELS};
@@ -54,6 +54,7 @@ fn case() -> impl Strategy<Value = Case> {
                 (
                     0..=MAX_BORDER,
                     prop_oneof![Just(SubPixel::Off), Just(SubPixel::Quadratic)],
+                    prop_oneof![Just(PeakTies::Keep), Just(PeakTies::First)],
                 ),
                 prop::collection::vec(0..n_levels, n),
                 prop_oneof![Just(0.5f32), Just(1.0), Just(2.5)],
@@ -66,7 +67,7 @@ fn case() -> impl Strategy<Value = Case> {
                 cells,
                 valid,
                 (t, radius, mode),
-                (border, subpixel),
+                (border, subpixel, ties),
                 levels,
                 step,
                 dustbin_boost,
@@ -79,6 +80,7 @@ fn case() -> impl Strategy<Value = Case> {
                     .with_nms_radius(radius)
                     .with_border(border)
                     .with_subpixel(subpixel)
+                    .with_ties(ties)
                     .with_mode(mode),
                 levels,
                 step,

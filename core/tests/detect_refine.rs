@@ -4,7 +4,7 @@
 mod detect_support;
 
 use detect_support::{logits_from_ascii, positions, reference_detect, run_f32, ASCII_UNIT};
-use liftfeat_core::detect::{DetectConfig, SubPixel, USER_BORDER};
+use liftfeat_core::detect::{DetectConfig, PeakTies, SubPixel, USER_BORDER};
 use liftfeat_core::view::GridSize;
 
 /// Every digit passes, `'.'` does not.
@@ -132,4 +132,33 @@ fn refinement_reads_neighbours_across_cells_even_without_nms() {
     assert_eq!(got, reference_detect(&data, cells, valid, &cfg));
     assert_eq!(got.len(), 1, "{got:?}");
     assert!(got[0].x > 7.0 && got[0].y > 7.0, "{got:?}");
+}
+
+/// Two equal neighbours (a saturated plateau) and a lone peak.
+const PLATEAU: [&str; 8] = [
+    "................", //
+    "..99............", //
+    "................", //
+    "................", //
+    "..........9.....", //
+    "..........9.....", //
+    "................", //
+    "................",
+];
+
+#[test]
+fn ties_keep_every_plateau_pixel_in_the_reference_and_the_first_for_users() {
+    let (data, cells) = logits_from_ascii(&PLATEAU);
+    let valid = GridSize::new(8, 16);
+    let keep = run_f32(&data, cells, valid, &config());
+    assert_eq!(positions(&keep), vec![(2, 1), (3, 1), (10, 4), (10, 5)]);
+    let first = config().with_ties(PeakTies::First);
+    let got = run_f32(&data, cells, valid, &first);
+    assert_eq!(positions(&got), vec![(2, 1), (10, 4)]);
+    assert_eq!(got, reference_detect(&data, cells, valid, &first));
+    // Refinement of the plateau no longer stacks two keypoints on one point.
+    let refined = first.with_subpixel(SubPixel::Quadratic);
+    let got = run_f32(&data, cells, valid, &refined);
+    assert_eq!(got.len(), 2);
+    assert_eq!(got, reference_detect(&data, cells, valid, &refined));
 }

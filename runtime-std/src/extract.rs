@@ -4,7 +4,8 @@ use std::time::{Duration, Instant};
 
 use liftfeat_core::backend::Backend;
 use liftfeat_core::detect::{
-    DetectConfig, DetectMode, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD, USER_BORDER,
+    DetectConfig, DetectMode, PeakTies, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD,
+    USER_BORDER,
 };
 use liftfeat_core::sample::Interpolation;
 use liftfeat_core::view::GridSize;
@@ -36,10 +37,11 @@ fn is_uniform(input: &[f32], valid: GridSize, stride: usize) -> bool {
 
 /// Settings of an [`Extractor`].
 ///
-/// [`Default`] ([`ExtractConfig::new`]) is the reference extractor with two
+/// [`Default`] ([`ExtractConfig::new`]) is the reference extractor with three
 /// improvements for users: keypoints within [`USER_BORDER`] pixels of the
-/// image border are dropped, and positions are refined below a pixel
-/// ([`SubPixel::Quadratic`]). [`ExtractConfig::reference`] is the authors'
+/// image border are dropped, positions are refined below a pixel
+/// ([`SubPixel::Quadratic`]), and a plateau of equal scores gives one
+/// keypoint, not one per pixel ([`PeakTies::First`]). [`ExtractConfig::reference`] is the authors'
 /// pipeline exactly (parity mode: every keypoint above 0.1 after a 5x5 NMS,
 /// whole pixels, bicubic sampling).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,6 +65,9 @@ pub struct ExtractConfig {
     /// Sub-pixel refinement of keypoint positions (descriptors and normals
     /// are sampled at the refined positions).
     pub subpixel: SubPixel,
+    /// Pixels that tie with the maximum of their NMS window: all kept (the
+    /// reference) or one per tie.
+    pub ties: PeakTies,
     /// Interpolation of descriptors and normals at keypoints.
     pub interpolation: Interpolation,
     /// How an image is brought to the model input size.
@@ -78,12 +83,14 @@ impl Default for ExtractConfig {
 }
 
 impl ExtractConfig {
-    /// The settings for users: the reference with a [`USER_BORDER`] margin
-    /// and sub-pixel refinement (see the type's documentation).
+    /// The settings for users: the reference with a [`USER_BORDER`] margin,
+    /// sub-pixel refinement and one keypoint per tie (see the type's
+    /// documentation).
     pub const fn new() -> Self {
         Self::reference()
             .with_border(USER_BORDER)
             .with_subpixel(SubPixel::Quadratic)
+            .with_ties(PeakTies::First)
     }
 
     /// The authors' pipeline exactly: every keypoint above 0.1 after a 5x5
@@ -96,6 +103,7 @@ impl ExtractConfig {
             top_k: None,
             border: 0,
             subpixel: SubPixel::Off,
+            ties: PeakTies::Keep,
             interpolation: Interpolation::Bicubic,
             resize: ResizeMode::Pad,
             max_pixels: DEFAULT_MAX_PIXELS,
@@ -111,6 +119,12 @@ impl ExtractConfig {
     /// Sets the sub-pixel refinement.
     pub const fn with_subpixel(mut self, subpixel: SubPixel) -> Self {
         self.subpixel = subpixel;
+        self
+    }
+
+    /// Sets the rule for tied NMS peaks.
+    pub const fn with_ties(mut self, ties: PeakTies) -> Self {
+        self.ties = ties;
         self
     }
 
@@ -161,6 +175,7 @@ impl ExtractConfig {
             .with_nms_radius(self.nms_radius)
             .with_border(self.border)
             .with_subpixel(self.subpixel)
+            .with_ties(self.ties)
             .with_mode(mode)
     }
 

@@ -119,7 +119,9 @@ pub use geometry::{
 };
 pub use image::{Image, DEFAULT_MAX_PIXELS};
 pub use image_view::{ImageView, PixelFormat};
-pub use liftfeat_core::detect::{SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD, USER_BORDER};
+pub use liftfeat_core::detect::{
+    PeakTies, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD, USER_BORDER,
+};
 pub use liftfeat_core::quant;
 pub use liftfeat_core::sample::Interpolation;
 pub use liftfeat_core::view::GridSize;

@@ -36,6 +36,20 @@ pub enum SubPixel {
     Quadratic,
 }
 
+/// What NMS does with pixels that tie with the maximum of their window.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum PeakTies {
+    /// Every pixel equal to its window's maximum is a peak, as in the
+    /// reference (its max-pool comparison): two neighbours with the same
+    /// score, common where scores saturate near 1.0, are both kept, and
+    /// sub-pixel refinement can move them onto one point.
+    Keep,
+    /// One peak per tie: a pixel is suppressed by an equal one earlier in
+    /// row-major order within its window (a strict order on (score, -index)).
+    First,
+}
+
 /// Which keypoints [`detect`](super::detect) returns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -65,21 +79,30 @@ pub struct DetectConfig {
     pub border: usize,
     /// Sub-pixel refinement of each kept peak.
     pub subpixel: SubPixel,
+    /// Pixels that tie with their window's maximum.
+    pub ties: PeakTies,
     /// Output mode.
     pub mode: DetectMode,
 }
 
 impl DetectConfig {
-    /// The reference settings: threshold 0.1, 5x5 NMS, no border margin,
-    /// whole pixels, parity mode.
+    /// The reference settings: threshold 0.1, 5x5 NMS keeping ties, no
+    /// border margin, whole pixels, parity mode.
     pub const fn new() -> Self {
         Self {
             threshold: DEFAULT_THRESHOLD,
             nms_radius: DEFAULT_NMS_RADIUS,
             border: 0,
             subpixel: SubPixel::Off,
+            ties: PeakTies::Keep,
             mode: DetectMode::Parity,
         }
+    }
+
+    /// The same configuration with another rule for tied peaks.
+    pub const fn with_ties(mut self, ties: PeakTies) -> Self {
+        self.ties = ties;
+        self
     }
 
     /// The same configuration with another border margin, in pixels.

@@ -41,8 +41,8 @@ mod sink;
 mod source;
 
 pub use config::{
-    DetectConfig, DetectMode, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD, MAX_NMS_RADIUS,
-    REFERENCE_TOP_K, USER_BORDER,
+    DetectConfig, DetectMode, PeakTies, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD,
+    MAX_NMS_RADIUS, REFERENCE_TOP_K, USER_BORDER,
 };
 
 use crate::error::{CapacityError, Error, ShapeError};
@@ -125,6 +125,7 @@ pub fn detect(
         threshold: cfg.threshold,
         border: cfg.border,
         subpixel: cfg.subpixel,
+        ties: cfg.ties,
     };
     match cfg.mode {
         DetectMode::Parity => {

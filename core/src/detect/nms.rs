@@ -1,7 +1,7 @@
 //! Non-maximum suppression, threshold, border margin and sub-pixel
 //! refinement over one cell row of the ring.
 
-use super::config::SubPixel;
+use super::config::{PeakTies, SubPixel};
 use super::ring::{pixel_score, Ring, PIXELS_PER_CELL};
 use super::sink::Sink;
 use super::source::LogitSource;
@@ -28,6 +28,8 @@ pub(super) struct NmsParams {
     pub(super) border: usize,
     /// Sub-pixel refinement of each kept peak.
     pub(super) subpixel: SubPixel,
+    /// Pixels that tie with their window's maximum.
+    pub(super) ties: PeakTies,
 }
 
 impl NmsParams {
@@ -94,9 +96,11 @@ fn above_mask(row: &[f32], threshold: f32) -> u8 {
         .fold(0u8, |bits, (i, &s)| bits | (u8::from(s > threshold) << i))
 }
 
-/// True when no pixel of the clipped window around `(y, x)` exceeds `score`.
-/// Whole cells whose maximum does not exceed `score` are not read.
+/// True when no pixel of the clipped window around `(y, x)` exceeds `score`
+/// (with [`PeakTies::First`], nor equals it earlier in row-major order).
+/// Whole cells whose maximum cannot beat `score` are not read.
 fn is_local_max(ring: &Ring<'_>, y: usize, x: usize, score: f32, p: &NmsParams) -> bool {
+    let first = p.ties == PeakTies::First;
     let y_lo = y.saturating_sub(p.radius);
     let y_hi = (y + p.radius).min(p.image.height - 1);
     let x_lo = x.saturating_sub(p.radius);
@@ -106,7 +110,8 @@ fn is_local_max(ring: &Ring<'_>, y: usize, x: usize, score: f32, p: &NmsParams) 
         let row_lo = y_lo.max(cy * CELL) - cy * CELL;
         let row_hi = y_hi.min(cy * CELL + CELL - 1) - cy * CELL;
         for cx in x_lo / CELL..=x_hi / CELL {
-            if slot.cell_max(cx) <= score {
+            let cell_max = slot.cell_max(cx);
+            if cell_max < score || (cell_max == score && !first) {
                 continue;
             }
             let col_lo = x_lo.max(cx * CELL) - cx * CELL;
@@ -115,6 +120,17 @@ fn is_local_max(ring: &Ring<'_>, y: usize, x: usize, score: f32, p: &NmsParams) 
                 let row = &slot.pixel_row(py, cx)[col_lo..=col_hi];
                 if row.iter().any(|&s| s > score) {
                     return false;
+                }
+                if first {
+                    let ny = cy * CELL + py;
+                    let earlier = |i: usize| (ny, cx * CELL + col_lo + i) < (y, x);
+                    if row
+                        .iter()
+                        .enumerate()
+                        .any(|(i, &s)| s == score && earlier(i))
+                    {
+                        return false;
+                    }
                 }
             }
         }

@@ -2,7 +2,7 @@
 //! of scores and keypoints, and a small deterministic random generator.
 #![allow(dead_code)]
 
-use liftfeat_core::detect::{detect, scratch_len, DetectConfig, DetectMode, SubPixel};
+use liftfeat_core::detect::{detect, scratch_len, DetectConfig, DetectMode, PeakTies, SubPixel};
 use liftfeat_core::view::{GridSize, Logits, LogitsView};
 use liftfeat_core::{math, Error, Keypoint, CELL, KEYPOINT_CHANNELS};
 
@@ -77,7 +77,11 @@ pub fn reference_from_heatmap(
                 for dx in -r..=r {
                     let (ny, nx) = (y as isize + dy, x as isize + dx);
                     if ny >= 0 && nx >= 0 && (ny as usize) < h && (nx as usize) < w {
-                        is_max &= map[ny as usize * w + nx as usize] <= s;
+                        let other = map[ny as usize * w + nx as usize];
+                        is_max &= other <= s;
+                        // PeakTies::First: an equal pixel earlier in row-major order wins.
+                        let earlier = (ny, nx) < (y as isize, x as isize);
+                        is_max &= !(cfg.ties == PeakTies::First && other == s && earlier);
                     }
                 }
             }

@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use super::paths::{has_image_extension, IMAGE_EXTENSIONS};
 use super::CliError;
 
-
 /// One image of a batch.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ImageFile {
