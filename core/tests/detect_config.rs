@@ -2,8 +2,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use liftfeat_core::detect::{
-    detect, scratch_len, DetectConfig, DetectMode, SubPixel, DEFAULT_NMS_RADIUS, DEFAULT_THRESHOLD,
-    MAX_NMS_RADIUS, REFERENCE_TOP_K,
+    detect, scratch_len, DetectConfig, DetectMode, PeakTies, SubPixel, DEFAULT_NMS_RADIUS,
+    DEFAULT_THRESHOLD, MAX_NMS_RADIUS, REFERENCE_TOP_K,
 };
 use liftfeat_core::error::{CapacityError, ConfigError, Error, ShapeError};
 use liftfeat_core::view::{GridSize, Logits, LogitsView};
@@ -36,6 +36,7 @@ fn builders_set_one_field_each() {
             nms_radius: 4,
             border: 0,
             subpixel: SubPixel::Off,
+            ties: PeakTies::Keep,
             mode: DetectMode::TopK(7)
         }
     );
