@@ -66,14 +66,14 @@ def test_pose_errors_vanish_for_a_similar_trajectory():
 
 
 def _liftfeat_binary():
-    """LIFTFEAT_BIN, else a built binary under target/ (or CARGO_TARGET_DIR)."""
+    """LIFTFEAT_BIN, else the most recently built binary under target/ (or
+    CARGO_TARGET_DIR): a stale release build must not hide a newer debug one."""
     if os.environ.get("LIFTFEAT_BIN"):
         return Path(os.environ["LIFTFEAT_BIN"])
     target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    for profile in ("release", "debug"):
-        if (target / profile / "liftfeat").exists():
-            return target / profile / "liftfeat"
-    return None
+    built = [target / profile / "liftfeat" for profile in ("release", "debug")]
+    built = [b for b in built if b.exists()]
+    return max(built, key=lambda b: b.stat().st_mtime, default=None)
 
 
 def test_pycolmap_reads_and_reconstructs_a_liftfeat_database(tmp_path):
