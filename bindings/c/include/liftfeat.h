@@ -96,8 +96,10 @@ typedef struct LiftfeatExtractorOptions {
    */
   const char *model_path;
   /*
-   Keypoints kept per image, best first; 0 keeps every keypoint above
-   the threshold, in row-major order (the reference pipeline).
+   Keypoints kept per image, best first, with sub-pixel positions and
+   none within 4 px of the border; 0 runs the reference pipeline: every
+   keypoint above the threshold in row-major order, whole pixels, border
+   included (as the CLI's `--top-k 0` and Python's `top_k=0`).
    */
   size_t top_k;
   /*

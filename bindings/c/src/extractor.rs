@@ -20,8 +20,10 @@ pub struct LiftfeatExtractorOptions {
     /// Path of an ONNX model (NUL-terminated UTF-8), or null for the trained
     /// model compiled into the library.
     pub model_path: *const c_char,
-    /// Keypoints kept per image, best first; 0 keeps every keypoint above
-    /// the threshold, in row-major order (the reference pipeline).
+    /// Keypoints kept per image, best first, with sub-pixel positions and
+    /// none within 4 px of the border; 0 runs the reference pipeline: every
+    /// keypoint above the threshold in row-major order, whole pixels, border
+    /// included (as the CLI's `--top-k 0` and Python's `top_k=0`).
     pub top_k: usize,
     /// A pixel is a keypoint only if its score is strictly above this; in `[0, 1)`.
     pub threshold: f32,
@@ -168,10 +170,13 @@ pub unsafe extern "C" fn liftfeat_extractor_new(
             liftfeat::model::checkpoint::refuse_checkpoint(&path.display().to_string(), &bytes)?;
             Cow::Owned(bytes)
         };
-        let top_k = (o.top_k > 0).then_some(o.top_k);
-        let config = ExtractConfig::new()
+        let base = if o.top_k == 0 {
+            ExtractConfig::reference()
+        } else {
+            ExtractConfig::new().with_top_k(Some(o.top_k))
+        };
+        let config = base
             .with_threshold(o.threshold)
-            .with_top_k(top_k)
             .with_max_pixels(o.max_pixels);
         config.validate()?;
         if o.threads == 0 {

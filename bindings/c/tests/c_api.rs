@@ -156,6 +156,49 @@ fn the_demo_pair_matches_as_the_library_does() {
 }
 
 #[test]
+fn top_k_zero_runs_the_reference_pipeline() {
+    let mut o = liftfeat_extractor_options_default();
+    o.top_k = 0;
+    let mut ex = ptr::null_mut();
+    let path = demo("oakd_bedroom_chair_left_160x120.png");
+    let mut f = ptr::null_mut();
+    let mut n = 0;
+    // SAFETY: valid pointers; the handles are freed at the end.
+    let kps = unsafe {
+        assert_eq!(liftfeat_extractor_new(&o, &mut ex), LiftfeatStatus::Ok);
+        assert_eq!(
+            liftfeat_extract_file(ex, path.as_ptr(), &mut f),
+            LiftfeatStatus::Ok
+        );
+        assert_eq!(liftfeat_features_len(f, &mut n), LiftfeatStatus::Ok);
+        let mut kps = vec![LiftfeatKeypoint::default(); n];
+        let mut written = 0;
+        assert_eq!(
+            liftfeat_features_keypoints(f, kps.as_mut_ptr(), n, &mut written),
+            LiftfeatStatus::Ok
+        );
+        liftfeat_features_free(f);
+        liftfeat_extractor_free(ex);
+        kps
+    };
+    let image =
+        liftfeat::Image::open(path.to_str().unwrap(), liftfeat::DEFAULT_MAX_PIXELS).unwrap();
+    let model = liftfeat::Model::embedded(liftfeat::ModelConfig::for_image(
+        image.width(),
+        image.height(),
+    ))
+    .unwrap();
+    let mut reference =
+        liftfeat::Extractor::new(model, liftfeat::ExtractConfig::reference()).unwrap();
+    let want = reference.extract(&image).unwrap();
+    assert_eq!(kps.len(), want.len());
+    for (got, want) in kps.iter().zip(want.keypoints()) {
+        assert_eq!((got.x, got.y), (want.x, want.y));
+        assert_eq!(got.x.fract(), 0.0, "whole pixels");
+    }
+}
+
+#[test]
 fn the_embedded_int8_model_extracts() {
     let mut o = liftfeat_extractor_options_default();
     o.precision = LIFTFEAT_PRECISION_INT8;
