@@ -88,6 +88,35 @@ fn a_folder_gives_one_file_per_image_equal_to_single_runs_and_skips_bad_files() 
 }
 
 #[test]
+fn a_board_bounds_the_network_input_as_for_a_single_image() {
+    if !slow_tests("a_board_bounds_the_network_input_as_for_a_single_image") {
+        return;
+    }
+    // --min-side 640 asks for 640 x 480; the board's largest input is 320 x 240.
+    let flags = ["--board", "raspberry-pi-4", "--min-side", "640"];
+    let root = dir("board");
+    let out = root.join("out");
+    let image = frame(0);
+    let mut args: Vec<&OsStr> = vec!["extract".as_ref(), image.as_os_str()];
+    args.extend(["--out-dir".as_ref(), out.as_os_str()]);
+    args.extend(flags.iter().map(OsStr::new));
+    check_ok(&liftfeat(&args));
+    let single = root.join("single.npz");
+    let mut args: Vec<&OsStr> = vec![
+        "extract".as_ref(),
+        image.as_os_str(),
+        "--npz".as_ref(),
+        single.as_os_str(),
+    ];
+    args.extend(flags.iter().map(OsStr::new));
+    check_ok(&liftfeat(&args));
+    assert_eq!(
+        std::fs::read(out.join("000000.png.npz")).unwrap(),
+        std::fs::read(&single).unwrap()
+    );
+}
+
+#[test]
 fn listed_files_write_json_when_asked() {
     if !slow_tests("listed_files_write_json_when_asked") {
         return;

@@ -31,19 +31,12 @@ impl<'a> Extractors<'a> {
         }
     }
 
-    /// The features of `image`, from an extractor for its size.
+    /// The features of `image`, from an extractor for its size (and for
+    /// `--board`, the board's largest input), as single extractions get.
     pub fn extract(&mut self, image: &Image, out: &mut Features) -> Result<(), CliError> {
-        let (w, h) = (image.width(), image.height());
-        let run_at = self.common.run_size(w, h, self.max_side)?;
-        let resize = if run_at == (w, h) {
-            ResizeMode::Pad
-        } else {
-            ResizeMode::Fit
-        };
-        let config = ModelConfig::for_image(run_at.0, run_at.1);
-        let config = self
-            .common
-            .with_native_choices(config.with_threads(self.common.threads()));
+        let (config, resize) =
+            self.common
+                .input_at(image.width(), image.height(), self.max_side)?;
         let found = self
             .cache
             .iter()

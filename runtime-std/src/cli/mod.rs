@@ -331,7 +331,21 @@ impl CommonArgs {
         width: usize,
         height: usize,
     ) -> Result<(ModelConfig, ResizeMode), CliError> {
-        let (w, h) = self.run_size(width, height, self.max_side())?;
+        self.input_at(width, height, self.max_side())
+    }
+
+    /// [`Self::input_for`] with the longest side `max_side` instead of the
+    /// `--max-side` in force (the evaluation commands' rule).
+    ///
+    /// # Errors
+    /// As [`Self::run_size`].
+    fn input_at(
+        &self,
+        width: usize,
+        height: usize,
+        max_side: Option<usize>,
+    ) -> Result<(ModelConfig, ResizeMode), CliError> {
+        let (w, h) = self.run_size(width, height, max_side)?;
         let (config, resize) = match &self.net.profile {
             // The board's threads are tract's default pool (installed).
             Some(p) => p.input_for(w, h),
