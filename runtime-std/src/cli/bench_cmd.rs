@@ -139,6 +139,9 @@ struct Report {
     native_stem: bool,
     /// Whether its normal head ran natively (`Model::native_normals`).
     native_normals: bool,
+    /// Whether its keypoint and descriptor heads ran natively
+    /// (`Model::native_heads`).
+    native_heads: bool,
     keypoints: usize,
     matches: usize,
     load_parse_ms: f64,
@@ -261,6 +264,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let load = ex.backend().load_timings();
     let native_stem = ex.backend().native_stem();
     let native_normals = ex.backend().native_normals();
+    let native_heads = ex.backend().native_heads();
     let mut m = matcher(args.int8, c.threads())?;
     let (mut fa, mut fb, mut mm) = (Features::new(), Features::new(), Matches::new());
     let mut stages: [Vec<Duration>; 6] = Default::default();
@@ -325,6 +329,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             matching_isa_i8: isa::active_isa_i8(DESCRIPTOR_DIM).name(),
             native_stem,
             native_normals,
+            native_heads,
             keypoints: fa.len(),
             matches: mm.len(),
             load_parse_ms: ms(load.parse),
@@ -358,7 +363,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         );
     }
     println!(
-        "{w}x{h}, {} iterations, {} thread(s){}{}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
+        "{w}x{h}, {} iterations, {} thread(s){}{}{}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
          optimise {:.0} ms | median per image: preprocess {pre:.2} ms, network {net:.2} ms, \
          decode {dec:.2} ms, sampling {samp:.2} ms, extract {total:.2} ms | median per pair: matching {mat:.2} ms",
         args.iters,
@@ -366,6 +371,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         if args.int8 { ", int8 matching" } else { "" },
         if native_stem { ", native stem" } else { "" },
         if native_normals { ", native normal head" } else { "" },
+        if native_heads { ", native keypoint and descriptor heads" } else { "" },
         fa.len(),
         fb.len(),
         mm.len(),

@@ -118,6 +118,11 @@ pub struct ModelArgs {
     /// kernels (the native normal head; same outputs up to rounding).
     #[arg(long)]
     no_native_normals: bool,
+    /// Leave the network's keypoint and descriptor heads to tract instead
+    /// of liftfeat's SIMD kernels (same outputs up to rounding; implied by
+    /// `--no-native-normals`).
+    #[arg(long)]
+    no_native_heads: bool,
     /// The board profile in force, set by `apply_board`.
     #[arg(skip)]
     profile: Option<BoardProfile>,
@@ -254,12 +259,13 @@ impl ModelArgs {
         }
     }
 
-    /// `config` with the `--no-native-stem` and `--no-native-normals`
-    /// choices.
+    /// `config` with the `--no-native-stem`, `--no-native-normals` and
+    /// `--no-native-heads` choices.
     fn with_native_choices(&self, config: ModelConfig) -> ModelConfig {
         config
             .with_native_stem(!self.no_native_stem)
             .with_native_normals(!self.no_native_normals)
+            .with_native_heads(!self.no_native_heads)
     }
 }
 

@@ -358,7 +358,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         unwind_to_error("optimisation", || m.optimize())?;
         Ok(m)
     };
-    let mut loaded = with_head(native, graphs, config, optimise, [t0, t1])?;
+    let mut loaded = with_head(native, None, graphs, config, optimise, [t0, t1])?;
     loaded.stem = stem;
     Ok(loaded)
 }

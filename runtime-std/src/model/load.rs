@@ -20,7 +20,8 @@ use super::outputs::{OutputIndex, OUTPUT_NAMES};
 use super::proto_check;
 use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
-use crate::native::normal_head::NormalHead;
+use crate::native::conv_heads::ConvHeads;
+use crate::native::normal_head::{self, NormalHead};
 use crate::native::stem::Stem;
 
 /// Rank of every input and output tensor (`N x C x H x W`).
@@ -45,11 +46,25 @@ pub(super) struct Loaded {
 /// A native normal head and the plan of the graph after it.
 pub(super) struct LoadedHead {
     pub native: NormalHead,
-    /// From the head's input and the normals to the other outputs.
+    /// From the head's input (or, with native keypoint and descriptor
+    /// heads, the raw descriptors) and the normals to the other outputs.
     pub plan: Arc<TypedRunnableModel>,
-    /// Positions of `descriptors` and `logits` in that plan's outputs.
-    pub index: [usize; 2],
+    pub after: AfterHead,
 }
+
+/// What runs after the native normal head besides the plan.
+#[derive(Debug)]
+pub(super) enum AfterHead {
+    /// The plan runs the keypoint and descriptor heads too: the positions
+    /// of `descriptors` and `logits` in its outputs.
+    Tract([usize; 2]),
+    /// The native keypoint and descriptor heads; the plan makes only
+    /// `descriptors`.
+    Native(ConvHeads),
+}
+
+/// The graphs around a native normal head: before it, after it.
+type HeadSplit = (NormalHead, InferenceModel, InferenceModel);
 
 fn invalid(e: tract_onnx::prelude::TractError) -> Error {
     Error::ModelInvalid(format!("{e:#}"))
@@ -71,7 +86,9 @@ pub(super) fn shape_err(
 /// With `config.native_stem`, the graph's first stages run natively
 /// when they match ([`graph_match::stem::find`]) and this CPU has a kernel; with
 /// `config.native_normals`, so does the normal head
-/// ([`graph_match::normal_head::find`]), between two tract plans.
+/// ([`graph_match::normal_head::find`]), between two tract plans, and with
+/// `config.native_heads` as well, the keypoint and descriptor heads
+/// ([`graph_match::conv_heads::find`]).
 pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let t0 = Instant::now();
     let (proto, model) = parse(bytes)?;
@@ -84,7 +101,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         true => split_head(&proto, &model, config)?,
         false => None,
     };
-    let Some((native, before, after)) = split else {
+    let Some(((native, before, after), heads)) = split else {
         let t1 = Instant::now();
         let (typed, index) = typed_checked(model, config.input)?;
         let t2 = Instant::now();
@@ -97,7 +114,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let before = unwind_to_error("type analysis", || before.into_typed())?;
     let after = unwind_to_error("type analysis", || after.into_typed())?;
     let optimise = |m: TypedModel| unwind_to_error("optimisation", || m.into_optimized());
-    let mut loaded = with_head(native, [before, after], config, optimise, [t0, t1])?;
+    let mut loaded = with_head(native, heads, [before, after], config, optimise, [t0, t1])?;
     loaded.stem = stem;
     Ok(loaded)
 }
@@ -107,13 +124,24 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
 /// `marks`: when loading started and when typing did.
 pub(super) fn with_head(
     native: NormalHead,
+    heads: Option<ConvHeads>,
     [before, after]: [TypedModel; 2],
     config: &ModelConfig,
     optimise: impl Fn(TypedModel) -> Result<TypedModel>,
     [t0, t1]: [Instant; 2],
 ) -> Result<Loaded> {
     check_head_input(&before, native.input_shape())?;
-    let head_index = check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME, LOGITS_NAME])?;
+    let after_head = match heads {
+        Some(heads) => {
+            check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME])?;
+            AfterHead::Native(heads)
+        }
+        None => {
+            let index =
+                check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME, LOGITS_NAME])?;
+            AfterHead::Tract([index[0], index[1]])
+        }
+    };
     let t2 = Instant::now();
     let (before, after) = (optimise(before)?, optimise(after)?);
     let mut loaded = runnable(before, OutputIndex([0, 1, 2]), config.threads, [t0, t1, t2])?;
@@ -124,18 +152,20 @@ pub(super) fn with_head(
     loaded.head = Some(LoadedHead {
         native,
         plan,
-        index: [head_index[0], head_index[1]],
+        after: after_head,
     });
     Ok(loaded)
 }
 
 /// The native normal head and the graphs before and after it, where all
-/// can be had; `None` otherwise.
+/// can be had, with the native keypoint and descriptor heads where
+/// `config` asks for them and they can be had too (the graph after the
+/// normal head then starts after them); `None` otherwise.
 fn split_head(
     proto: &pb::ModelProto,
     model: &InferenceModel,
     config: &ModelConfig,
-) -> Result<Option<(NormalHead, InferenceModel, InferenceModel)>> {
+) -> Result<Option<(HeadSplit, Option<ConvHeads>)>> {
     let Some((weights, cut)) = graph_match::normal_head::find(proto, model) else {
         return Ok(None);
     };
@@ -146,7 +176,42 @@ fn split_head(
     let graphs = unwind_to_error("splitting the normal head", || {
         graph_match::normal_head::split(model, cut, channels, config.input)
     })?;
-    Ok(graphs.map(|(before, after)| (native, before, after)))
+    let Some((before, after)) = graphs else {
+        return Ok(None);
+    };
+    let heads = match config.native_heads {
+        true => split_heads(proto, model, cut, config)?,
+        false => None,
+    };
+    let (heads, after) = match heads {
+        Some((heads, after)) => (Some(heads), after),
+        None => (None, after),
+    };
+    Ok(Some(((native, before, after), heads)))
+}
+
+/// The native keypoint and descriptor heads and the graph after them (from
+/// the raw descriptors and the normals), where both can be had.
+fn split_heads(
+    proto: &pb::ModelProto,
+    model: &InferenceModel,
+    cut: graph_match::normal_head::HeadCut,
+    config: &ModelConfig,
+) -> Result<Option<(ConvHeads, InferenceModel)>> {
+    let Some((weights, heads_cut)) = graph_match::conv_heads::find(proto, model, cut.input) else {
+        return Ok(None);
+    };
+    let Some(heads) = ConvHeads::new(Arc::new(weights), config.input) else {
+        return Ok(None);
+    };
+    let shapes = [
+        heads.descriptors_shape(),
+        normal_head::output_shape(config.input),
+    ];
+    let after = unwind_to_error("splitting the keypoint and descriptor heads", || {
+        graph_match::conv_heads::after(model, heads_cut, cut.output, shapes)
+    })?;
+    Ok(after.map(|after| (heads, after)))
 }
 
 /// Checks that the graph before the head ends in its input.

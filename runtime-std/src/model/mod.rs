@@ -11,6 +11,7 @@
 pub mod checkpoint;
 mod compiled;
 mod graph_match;
+mod head;
 pub mod integrity;
 mod load;
 mod outputs;
@@ -30,7 +31,8 @@ use tract_onnx::prelude::tract_linalg::multithread::{current_tract_executor, Exe
 use tract_onnx::prelude::{IntoTValue, TValue, TVec, Tensor, TypedRunnableModel, TypedSimpleState};
 
 use crate::error::{Error, Result};
-use crate::native::{normal_head, stem};
+use crate::native::stem;
+use head::Head;
 use outputs::{OutputIndex, OutputStore};
 pub use precision::{ModelPrecision, UnknownPrecision};
 
@@ -63,6 +65,11 @@ pub struct ModelConfig {
     /// [`Model::compile`] then keeps the head in the compiled graph. See
     /// [`Model::native_normals`].
     pub native_normals: bool,
+    /// Run the keypoint and descriptor heads with liftfeat's own SIMD
+    /// kernels where the graph and the CPU allow and the normal head is
+    /// native too (default); `false` leaves them to tract. Compiled models
+    /// always leave them to tract. See [`Model::native_heads`].
+    pub native_heads: bool,
 }
 
 impl ModelConfig {
@@ -73,6 +80,7 @@ impl ModelConfig {
             threads: 1,
             native_stem: true,
             native_normals: true,
+            native_heads: true,
         }
     }
 
@@ -97,6 +105,13 @@ impl ModelConfig {
     /// Turns the native normal head on (the default) or off.
     pub const fn with_native_normals(mut self, native: bool) -> Self {
         self.native_normals = native;
+        self
+    }
+
+    /// Turns the native keypoint and descriptor heads on (the default) or
+    /// off.
+    pub const fn with_native_heads(mut self, native: bool) -> Self {
+        self.native_heads = native;
         self
     }
 
@@ -308,6 +323,17 @@ impl Model {
         self.head.is_some()
     }
 
+    /// Whether the network's keypoint and descriptor heads run natively
+    /// (liftfeat's kernels), beside a native normal head
+    /// ([`Model::native_normals`]), so that tract runs only the lifting
+    /// after them: for ONNX graphs whose heads are chains of 3x3
+    /// convolutions and ReLUs, on CPUs with a SIMD kernel for the 1/8 map's
+    /// width (a multiple of 8 cells on x86-64 and aarch64), unless
+    /// [`ModelConfig::native_heads`] is off. Never for compiled models.
+    pub fn native_heads(&self) -> bool {
+        self.head.as_ref().is_some_and(|h| h.native_heads())
+    }
+
     /// How long loading this model took (zero for a [`Model::fork`]).
     pub fn load_timings(&self) -> LoadTimings {
         self.timings
@@ -347,84 +373,6 @@ impl Model {
         };
         self.outputs.store(outputs, &self.index)?;
         Ok(())
-    }
-}
-
-/// A native normal head with the plan after it and that plan's state.
-#[derive(Debug)]
-struct Head {
-    native: normal_head::NormalHead,
-    plan: Arc<TypedRunnableModel>,
-    state: TypedSimpleState,
-    /// Positions of `descriptors` and `logits` in the plan's outputs.
-    index: [usize; 2],
-}
-
-impl Head {
-    fn new(loaded: load::LoadedHead) -> Result<Self> {
-        let state = loaded.plan.spawn().map_err(invalid)?;
-        Ok(Self {
-            native: loaded.native,
-            plan: loaded.plan,
-            state,
-            index: loaded.index,
-        })
-    }
-
-    fn fork(&self) -> Result<Self> {
-        Ok(Self {
-            native: self.native.fork(),
-            plan: Arc::clone(&self.plan),
-            state: self.plan.spawn().map_err(invalid)?,
-            index: self.index,
-        })
-    }
-
-    /// From the first plan's output (the head's input) to all three
-    /// outputs, in [`outputs::OUTPUT_NAMES`] order.
-    fn run(
-        &mut self,
-        before: TVec<TValue>,
-        input: GridSize,
-        pool: Option<&ThreadPool>,
-    ) -> Result<TVec<TValue>> {
-        let inference = |e: tract_onnx::prelude::TractError| Error::Inference(format!("{e:#}"));
-        let features = before
-            .into_iter()
-            .next()
-            .ok_or_else(|| Error::Inference("no normal head input".into()))?;
-        let mut normals =
-            Tensor::zero::<f32>(&normal_head::output_shape(input)).map_err(inference)?;
-        {
-            let src = features
-                .try_as_plain_ram()
-                .and_then(|v| v.as_slice::<f32>())
-                .map_err(inference)?;
-            let want: usize = self.native.input_shape().iter().product();
-            if src.len() != want {
-                return Err(Error::Inference(format!(
-                    "the normal head's input has {} values, expected {want}",
-                    src.len()
-                )));
-            }
-            let mut view = normals.try_as_plain_ram_mut().map_err(inference)?;
-            let dst = view.as_slice_mut::<f32>().map_err(inference)?;
-            self.native.run(src, dst, pool);
-        }
-        let normals = normals.into_tvalue();
-        let inputs: TVec<TValue> = [features, normals.clone()].into_iter().collect();
-        let outputs = self.state.run(inputs).map_err(inference);
-        vector_state::clear_upper_halves();
-        let mut outputs: Vec<Option<TValue>> = outputs?.into_iter().map(Some).collect();
-        let mut take = |slot: usize| {
-            outputs
-                .get_mut(slot)
-                .and_then(Option::take)
-                .ok_or_else(|| Error::Inference(format!("missing output {slot}")))
-        };
-        let [d, k] = self.index;
-        let (d, k) = (take(d)?, take(k)?);
-        Ok([d, k, normals].into_iter().collect())
     }
 }
 

@@ -5,11 +5,13 @@
 //! | `conv3x3` | the 3x3 convolution: per-architecture SIMD kernels (`x86_64.rs`, `aarch64.rs`), the scalar definition, run-time dispatch (`Isa`) |
 //! | `stem` | the input normalisation and the first three stages |
 //! | `normal_head` | the normal head (three x2 decoder steps to unit normals) |
+//! | `conv_heads` | the keypoint and descriptor heads (chains of 3x3 convolutions on the 1/8 map) |
 //!
 //! `crate::model` finds these parts in an ONNX graph
 //! (`model::graph_match`), hands their weights here and runs tract on the
 //! rest; nothing here depends on `model`.
 
 pub(crate) mod conv3x3;
+pub(crate) mod conv_heads;
 pub(crate) mod normal_head;
 pub(crate) mod stem;

@@ -1,5 +1,7 @@
 //! Finding the natively run parts of an ONNX graph ([`crate::native`]), reading their weights, and cutting tract's graph around them.
 
+pub(crate) mod conv_heads;
+pub(crate) mod conv_node;
 pub(crate) mod graph_const;
 pub(crate) mod normal_head;
 pub(crate) mod stem;

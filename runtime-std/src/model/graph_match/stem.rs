@@ -7,15 +7,14 @@ use std::collections::HashMap;
 use tract_onnx::pb;
 use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractResult};
 
+use super::conv_node::conv;
 use super::graph_const::constant;
 use crate::model::INPUT_NAME;
-use crate::native::conv3x3::{PackedConv, TAPS};
+use crate::native::conv3x3::PackedConv;
 use crate::native::stem::{InstanceNorm, StemWeights, REQUIRED_STAGES, STAGES, STAGE_CONVS};
 
 /// ONNX's default InstanceNormalization epsilon.
 const DEFAULT_EPSILON: f32 = 1e-5;
-/// Side of the stem's convolution kernels.
-const KERNEL: i64 = 3;
 /// Side and stride of its poolings.
 const POOL: i64 = 2;
 
@@ -121,36 +120,6 @@ fn instance_norm(node: &pb::NodeProto, model: &InferenceModel) -> Option<Instanc
     let scale = constant(model, &node.input[1], &[1])?;
     let bias = constant(model, &node.input[2], &[1])?;
     Some(InstanceNorm::new(epsilon, scale[0], bias[0]))
-}
-
-/// A 3x3 convolution, stride 1, padding 1, `inputs -> outputs` channels,
-/// with bias.
-fn conv(
-    node: &pb::NodeProto,
-    inputs: usize,
-    outputs: usize,
-    model: &InferenceModel,
-) -> Option<PackedConv> {
-    if node.op_type != "Conv" || node.input.len() != 3 {
-        return None;
-    }
-    let attributes_ok = node.attribute.iter().all(|a| match a.name.as_str() {
-        "kernel_shape" => a.ints == [KERNEL, KERNEL],
-        "pads" => a.ints == [1, 1, 1, 1],
-        "strides" | "dilations" => a.ints == [1, 1],
-        "group" => a.i == 1,
-        "auto_pad" => a.s == b"NOTSET",
-        _ => false,
-    });
-    let padded = node.attribute.iter().any(|a| a.name == "pads");
-    if !attributes_ok || !padded {
-        return None;
-    }
-    let side = KERNEL as usize;
-    let weights = constant(model, &node.input[1], &[outputs, inputs, side, side])?;
-    let bias = constant(model, &node.input[2], &[outputs])?;
-    debug_assert_eq!(weights.len(), outputs * inputs * TAPS);
-    PackedConv::new(inputs, outputs, &weights, &bias)
 }
 
 /// A 2x2 max pool, stride 2, no padding.

@@ -1,0 +1,103 @@
+//! The native keypoint and descriptor heads (`Model::native_heads`): used
+//! beside the native normal head when both heads are plain chains that
+//! nothing else reads into, and then with tract's outputs.
+// Helpers outside #[test] functions fail the test by panicking, as tests do.
+#![allow(clippy::unwrap_used, clippy::panic)]
+
+use liftfeat::{Model, ModelConfig};
+use liftfeat_tests::Fixture;
+
+use crate::support::native::{config, kernel_here, max_diff};
+use crate::support::outputs::{all_outputs, with_output};
+
+/// Largest difference allowed between the native heads and tract, per
+/// descriptor or normal value (as for the native normal head:
+/// `native_normals.rs`).
+const TOLERANCE: f32 = 1e-3;
+/// The same for logits, sums of 1152 products per layer over six layers
+/// (both within `parity.rs`'s 1e-2 of PyTorch).
+const LOGIT_TOLERANCE: f32 = 1e-2;
+
+/// Fails unless `got` and `want` ([`all_outputs`] of a model with `c`)
+/// agree within the tolerances.
+fn assert_close(got: &[f32], want: &[f32], c: ModelConfig, what: &str) {
+    let cells = c.input.height / 8 * (c.input.width / 8);
+    let (d, k) = (64 * cells, 65 * cells);
+    assert_eq!(got.len(), want.len());
+    let ranges = [
+        (0..d, TOLERANCE),
+        (d..d + k, LOGIT_TOLERANCE),
+        (d + k..got.len(), TOLERANCE),
+    ];
+    for (part, (range, tol)) in ["descriptors", "logits", "normals"].iter().zip(ranges) {
+        let diff = max_diff(&got[range.clone()], &want[range]);
+        assert!(diff <= tol, "{what}: {part} differ by {diff}");
+    }
+}
+
+/// Both parity fixtures: the default model and the seeded one (PyTorch's
+/// plain export).
+fn fixtures() -> [Fixture; 2] {
+    [Fixture::open("trained").unwrap(), Fixture::seeded()]
+}
+
+#[test]
+fn the_heads_give_tract_outputs_and_can_be_turned_off() {
+    for f in fixtures() {
+        let input = f.f32("left/input").data;
+        let tract_config = config(&f).with_native_heads(false);
+        let mut tract = Model::from_path(f.model_path(), tract_config).unwrap();
+        assert!(!tract.native_heads());
+        let want = all_outputs(&mut tract, &input);
+        for threads in [1, 2] {
+            let c = config(&f).with_threads(threads);
+            let mut native = Model::from_path(f.model_path(), c).unwrap();
+            assert_eq!(native.native_heads(), kernel_here());
+            let got = all_outputs(&mut native, &input);
+            let what = format!("{:?}, {threads} thread(s)", f.model_path());
+            assert_close(&got, &want, c, &what);
+            // A fork has its own buffers and run state, and gives the same
+            // values; so does a second run.
+            let mut fork = native.fork().unwrap();
+            assert_eq!(fork.native_heads(), native.native_heads());
+            assert_eq!(all_outputs(&mut fork, &input), got);
+            assert_eq!(all_outputs(&mut native, &input), got);
+        }
+    }
+}
+
+#[test]
+fn the_heads_are_native_only_beside_the_native_normal_head() {
+    let f = Fixture::open("trained").unwrap();
+    let model = Model::from_path(f.model_path(), config(&f).with_native_normals(false)).unwrap();
+    assert!(!model.native_heads());
+}
+
+#[test]
+fn a_head_tensor_read_outside_the_heads_leaves_them_to_tract() {
+    let f = Fixture::seeded();
+    let input = f.f32("left/input").data;
+    let mut tract = Model::from_path(f.model_path(), config(&f).with_native_heads(false)).unwrap();
+    let want = all_outputs(&mut tract, &input);
+    // The first ReLU of each head, inside it.
+    for tensor in [
+        "/keypoint_head/layer1/layer/layer.2/Relu_output_0",
+        "/descriptor_head/layer/layer.0/layer/layer.2/Relu_output_0",
+    ] {
+        let bytes = with_output(&f.model_path(), tensor);
+        let mut model = Model::from_bytes(&bytes, config(&f)).unwrap();
+        assert!(!model.native_heads(), "{tensor}");
+        assert_eq!(model.native_normals(), kernel_here());
+        let got = all_outputs(&mut model, &input);
+        assert_close(&got, &want, config(&f), tensor);
+    }
+}
+
+#[test]
+fn compiled_models_leave_the_heads_to_tract() {
+    let f = Fixture::seeded();
+    let onnx = std::fs::read(f.model_path()).unwrap();
+    let compiled = Model::compile(&onnx, config(&f)).unwrap();
+    let model = Model::from_bytes(&compiled, config(&f)).unwrap();
+    assert!(!model.native_heads());
+}
