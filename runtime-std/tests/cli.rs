@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::panic)]
 
 use std::ffi::OsStr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 mod common;
 use common::{data, liftfeat};
@@ -541,24 +541,45 @@ fn match_align_needs_homography() {
 
 #[test]
 fn bench_json_says_which_parts_ran_natively() {
-    let model = model();
-    let model = model.to_str().unwrap();
-    let bench = |extra: &[&str]| -> serde_json::Value {
-        let mut args = vec![
-            "bench", "--size", "160x120", "--iters", "1", "--json", "--model", model,
-        ];
-        args.extend_from_slice(extra);
-        let (ok, stdout, stderr) = run(&args);
-        assert!(ok, "{stdout}{stderr}");
+    let seeded = model();
+    let bench = |model: Option<&Path>, extra: &[&str]| -> serde_json::Value {
+        let mut args: Vec<&OsStr> = ["bench", "--size", "160x120", "--iters", "1", "--json"]
+            .map(OsStr::new)
+            .to_vec();
+        if let Some(m) = model {
+            args.extend([OsStr::new("--model"), m.as_os_str()]);
+        }
+        args.extend(extra.iter().map(OsStr::new));
+        let out = liftfeat(&args);
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr),
+        );
+        assert!(out.status.success(), "{stdout}{stderr}");
         serde_json::from_str(stdout.trim()).unwrap()
     };
-    let native = bench(&[]);
-    // Both parts have kernels on the same CPUs, for this size.
-    assert_eq!(native["native_normals"], native["native_stem"], "{native}");
-    let stem_only = bench(&["--no-native-normals"]);
+    // The default model: every part has kernels on the same CPUs, for this
+    // size.
+    let native = bench(None, &[]);
+    for part in ["native_normals", "native_heads", "native_lifting"] {
+        assert_eq!(native[part], native["native_stem"], "{part}: {native}");
+    }
+    let lifting_in_tract = bench(None, &["--no-native-lifting"]);
+    assert_eq!(lifting_in_tract["native_lifting"], false);
+    assert_eq!(lifting_in_tract["native_heads"], native["native_heads"]);
+    // PyTorch's own export fixes its size in the lifting's reshapes: that
+    // part is left to tract, the others are not.
+    let plain = bench(Some(&seeded), &[]);
+    assert_eq!(plain["native_lifting"], false, "{plain}");
+    assert_eq!(plain["native_heads"], native["native_heads"]);
+    let normals_only = bench(Some(&seeded), &["--no-native-heads"]);
+    assert_eq!(normals_only["native_heads"], false);
+    assert_eq!(normals_only["native_normals"], native["native_normals"]);
+    let stem_only = bench(Some(&seeded), &["--no-native-normals"]);
     assert_eq!(stem_only["native_normals"], false);
+    assert_eq!(stem_only["native_heads"], false);
     assert_eq!(stem_only["native_stem"], native["native_stem"]);
-    let tract = bench(&["--no-native-stem", "--no-native-normals"]);
+    let tract = bench(Some(&seeded), &["--no-native-stem", "--no-native-normals"]);
     assert_eq!(tract["native_normals"], false);
     assert_eq!(tract["native_stem"], false);
 }

@@ -19,10 +19,11 @@ machine load hits all of them alike):
 ``--compiled`` adds our fp32 graph compiled for ``--size`` by ``liftfeat
 compile`` (faster to load), in the same rounds.
 
-``--tract-only`` adds our fp32 graph twice more, in the same rounds: with
-``--no-native-normals`` (the native stem only; tract runs the normal head)
-and with ``--no-native-stem --no-native-normals`` (tract runs the whole
-graph): the gain of each native part, side by side.
+``--tract-only`` adds our fp32 graph three times more, in the same rounds:
+with ``--no-native-heads`` (tract runs the keypoint and descriptor heads
+and the lifting), with ``--no-native-normals`` (the native stem only; tract
+runs the normal head on) and with ``--no-native-stem --no-native-normals``
+(tract runs the whole graph): the gain of each native part, side by side.
 
 ``--tract-knob KEY=VALUE`` (repeatable) adds our runtime once more per
 graph with that tract setting in its environment, e.g. ``TRACT_AMX_BF16=1``
@@ -153,8 +154,11 @@ def parse_knob(text):
     return key, value
 
 
-#: The ``liftfeat`` flag that leaves the normal head to tract.
+#: The ``liftfeat`` flag that leaves the normal head (and all after it) to tract.
 NO_NATIVE_NORMALS = "--no-native-normals"
+#: The ``liftfeat`` flag that leaves the keypoint and descriptor heads and
+#: the lifting to tract.
+NO_NATIVE_HEADS = "--no-native-heads"
 #: The ``liftfeat`` flags that leave the whole graph to tract.
 TRACT_ONLY_FLAGS = ("--no-native-stem", NO_NATIVE_NORMALS)
 
@@ -162,10 +166,11 @@ TRACT_ONLY_FLAGS = ("--no-native-stem", NO_NATIVE_NORMALS)
 def our_variants(args, compiled=None):
     """{label: (graph, env, flags)}: each graph (and ``compiled``, the fp32
     graph compiled by ``liftfeat compile``, if given) plain and with each
-    ``--tract-knob``; with ``--tract-only``, the fp32 graph with the native
-    stem only and on tract alone."""
+    ``--tract-knob``; with ``--tract-only``, the fp32 graph with the heads
+    and lifting in tract, with the native stem only, and on tract alone."""
     graphs = {"liftfeat fp32": (args.onnx, ())}
     if getattr(args, "tract_only", False):
+        graphs["liftfeat fp32 native stem and normal head only"] = (args.onnx, (NO_NATIVE_HEADS,))
         graphs["liftfeat fp32 native stem only"] = (args.onnx, (NO_NATIVE_NORMALS,))
         graphs["liftfeat fp32 tract only"] = (args.onnx, TRACT_ONLY_FLAGS)
     if compiled is not None:
@@ -284,7 +289,7 @@ def main(argv=None) -> int:
     parser.add_argument("--tract-knob", type=parse_knob, action="append", default=[],
                         metavar="TRACT_NAME=VALUE", help="also run ours with this tract setting (repeatable)")
     parser.add_argument("--tract-only", action="store_true",
-                        help="also our fp32 graph with the native stem only, and on tract alone")
+                        help="also our fp32 graph with the heads and lifting in tract, with the native stem only, and on tract alone")
     parser.add_argument("--compiled", action="store_true",
                         help="also run the fp32 graph compiled for --size (liftfeat compile)")
     parser.add_argument("--json-out", type=pathlib.Path, help="also write every measurement here")

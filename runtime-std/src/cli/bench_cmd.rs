@@ -142,6 +142,8 @@ struct Report {
     /// Whether its keypoint and descriptor heads ran natively
     /// (`Model::native_heads`).
     native_heads: bool,
+    /// Whether its lifting ran natively (`Model::native_lifting`).
+    native_lifting: bool,
     keypoints: usize,
     matches: usize,
     load_parse_ms: f64,
@@ -265,6 +267,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let native_stem = ex.backend().native_stem();
     let native_normals = ex.backend().native_normals();
     let native_heads = ex.backend().native_heads();
+    let native_lifting = ex.backend().native_lifting();
     let mut m = matcher(args.int8, c.threads())?;
     let (mut fa, mut fb, mut mm) = (Features::new(), Features::new(), Matches::new());
     let mut stages: [Vec<Duration>; 6] = Default::default();
@@ -330,6 +333,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             native_stem,
             native_normals,
             native_heads,
+            native_lifting,
             keypoints: fa.len(),
             matches: mm.len(),
             load_parse_ms: ms(load.parse),
@@ -363,7 +367,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         );
     }
     println!(
-        "{w}x{h}, {} iterations, {} thread(s){}{}{}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
+        "{w}x{h}, {} iterations, {} thread(s){}{}{}{}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
          optimise {:.0} ms | median per image: preprocess {pre:.2} ms, network {net:.2} ms, \
          decode {dec:.2} ms, sampling {samp:.2} ms, extract {total:.2} ms | median per pair: matching {mat:.2} ms",
         args.iters,
@@ -372,6 +376,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         if native_stem { ", native stem" } else { "" },
         if native_normals { ", native normal head" } else { "" },
         if native_heads { ", native keypoint and descriptor heads" } else { "" },
+        if native_lifting { ", native lifting" } else { "" },
         fa.len(),
         fb.len(),
         mm.len(),

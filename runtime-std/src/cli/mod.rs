@@ -123,6 +123,11 @@ pub struct ModelArgs {
     /// `--no-native-normals`).
     #[arg(long)]
     no_native_heads: bool,
+    /// Leave the network's lifting (3D-GFL) to tract instead of liftfeat's
+    /// kernels (same outputs up to rounding; implied by
+    /// `--no-native-heads`).
+    #[arg(long)]
+    no_native_lifting: bool,
     /// The board profile in force, set by `apply_board`.
     #[arg(skip)]
     profile: Option<BoardProfile>,
@@ -259,13 +264,13 @@ impl ModelArgs {
         }
     }
 
-    /// `config` with the `--no-native-stem`, `--no-native-normals` and
-    /// `--no-native-heads` choices.
+    /// `config` with the `--no-native-*` choices.
     fn with_native_choices(&self, config: ModelConfig) -> ModelConfig {
         config
             .with_native_stem(!self.no_native_stem)
             .with_native_normals(!self.no_native_normals)
             .with_native_heads(!self.no_native_heads)
+            .with_native_lifting(!self.no_native_lifting)
     }
 }
 

@@ -1,25 +1,63 @@
 //! Running the network from the plan before the native normal head on: the
-//! head, then the native keypoint and descriptor heads where they were
-//! taken, then the plan after them.
-
-use std::sync::Arc;
+//! head, then the native keypoint and descriptor heads and lifting where
+//! they were taken, and tract's plan for the rest.
 
 use liftfeat_core::view::GridSize;
 use rayon::ThreadPool;
-use tract_onnx::prelude::{IntoTValue, TValue, TVec, Tensor, TypedRunnableModel, TypedSimpleState};
+use tract_onnx::prelude::{IntoTValue, TValue, TVec, Tensor, TypedSimpleState};
 
-use super::load::{AfterHead, LoadedHead};
+use super::load::{AfterHead, HeadPlan, LoadedHead};
 use super::{invalid, vector_state};
 use crate::error::{Error, Result};
 use crate::native::normal_head;
 
-/// A native normal head with the plan after it and that plan's state.
+/// A plan after the head with its run state.
+#[derive(Debug)]
+struct PlanRun {
+    plan: HeadPlan,
+    state: TypedSimpleState,
+}
+
+impl PlanRun {
+    fn new(plan: HeadPlan) -> Result<Self> {
+        let state = plan.plan.spawn().map_err(invalid)?;
+        Ok(Self { plan, state })
+    }
+
+    fn fork(&self) -> Result<Self> {
+        let plan = HeadPlan {
+            plan: std::sync::Arc::clone(&self.plan.plan),
+            index: self.plan.index.clone(),
+        };
+        Self::new(plan)
+    }
+
+    /// Runs the plan on `inputs`; its outputs in the order of its index.
+    fn run(&mut self, inputs: [TValue; 2]) -> Result<Vec<TValue>> {
+        let outputs = self
+            .state
+            .run(inputs.into_iter().collect())
+            .map_err(inference);
+        vector_state::clear_upper_halves();
+        let mut outputs: Vec<Option<TValue>> = outputs?.into_iter().map(Some).collect();
+        self.plan
+            .index
+            .iter()
+            .map(|&slot| {
+                outputs
+                    .get_mut(slot)
+                    .and_then(Option::take)
+                    .ok_or_else(|| Error::Inference(format!("missing output {slot}")))
+            })
+            .collect()
+    }
+}
+
+/// A native normal head and what runs after it.
 #[derive(Debug)]
 pub(super) struct Head {
     native: normal_head::NormalHead,
-    plan: Arc<TypedRunnableModel>,
-    state: TypedSimpleState,
-    after: AfterHead,
+    after: AfterHead<PlanRun>,
 }
 
 fn inference(e: tract_onnx::prelude::TractError) -> Error {
@@ -51,33 +89,50 @@ fn filled(shape: &[usize], fill: impl FnOnce(&mut [f32])) -> Result<TValue> {
     Ok(tensor.into_tvalue())
 }
 
+/// Two zero f32 tensors of `shapes`, filled together by `fill`.
+fn filled_pair(
+    shapes: [[usize; 4]; 2],
+    fill: impl FnOnce(&mut [f32], &mut [f32]),
+) -> Result<[TValue; 2]> {
+    let mut first = Tensor::zero::<f32>(&shapes[0]).map_err(inference)?;
+    let second = {
+        let mut view = first.try_as_plain_ram_mut().map_err(inference)?;
+        let a = view.as_slice_mut::<f32>().map_err(inference)?;
+        filled(&shapes[1], |b| fill(a, b))?
+    };
+    Ok([first.into_tvalue(), second])
+}
+
 impl Head {
     pub(super) fn new(loaded: LoadedHead) -> Result<Self> {
-        let state = loaded.plan.spawn().map_err(invalid)?;
         Ok(Self {
             native: loaded.native,
-            plan: loaded.plan,
-            state,
-            after: loaded.after,
+            after: loaded.after.try_map(|plan, _| PlanRun::new(plan))?,
         })
     }
 
     pub(super) fn fork(&self) -> Result<Self> {
         let after = match &self.after {
-            AfterHead::Tract(index) => AfterHead::Tract(*index),
-            AfterHead::Native(heads) => AfterHead::Native(heads.fork()),
+            AfterHead::Tract(run) => AfterHead::Tract(run.fork()?),
+            AfterHead::Heads(heads, run) => AfterHead::Heads(heads.fork(), run.fork()?),
+            AfterHead::Native(heads, lifting) => {
+                AfterHead::Native(heads.fork(), Box::new(lifting.fork()))
+            }
         };
         Ok(Self {
             native: self.native.fork(),
-            plan: Arc::clone(&self.plan),
-            state: self.plan.spawn().map_err(invalid)?,
             after,
         })
     }
 
     /// Whether the keypoint and descriptor heads run natively.
     pub(super) fn native_heads(&self) -> bool {
-        matches!(self.after, AfterHead::Native(_))
+        !matches!(self.after, AfterHead::Tract(_))
+    }
+
+    /// Whether the lifting runs natively.
+    pub(super) fn native_lifting(&self) -> bool {
+        matches!(self.after, AfterHead::Native(..))
     }
 
     /// From the first plan's output (the head's input) to all three
@@ -97,37 +152,50 @@ impl Head {
         let normals = filled(&normal_head::output_shape(input), |dst| {
             self.native.run(src, dst, pool);
         })?;
-        // The logits, or where the plan puts them and the descriptors.
-        let (inputs, logits) = match &mut self.after {
-            AfterHead::Tract(index) => ([features, normals.clone()], Err(*index)),
-            AfterHead::Native(heads) => {
-                let mut raw = Tensor::zero::<f32>(&heads.descriptors_shape()).map_err(inference)?;
-                let logits = {
-                    let mut view = raw.try_as_plain_ram_mut().map_err(inference)?;
-                    let raw = view.as_slice_mut::<f32>().map_err(inference)?;
-                    filled(&heads.logits_shape(), |logits| {
-                        heads.run(src, logits, raw, pool)
-                    })?
-                };
-                ([raw.into_tvalue(), normals.clone()], Ok(logits))
+        let (d, k) = match &mut self.after {
+            AfterHead::Tract(run) => {
+                let [d, k] = two(run.run([features.clone(), normals.clone()])?)?;
+                (d, k)
             }
-        };
-        let outputs = self
-            .state
-            .run(inputs.into_iter().collect())
-            .map_err(inference);
-        vector_state::clear_upper_halves();
-        let mut outputs: Vec<Option<TValue>> = outputs?.into_iter().map(Some).collect();
-        let mut take = |slot: usize| {
-            outputs
-                .get_mut(slot)
-                .and_then(Option::take)
-                .ok_or_else(|| Error::Inference(format!("missing output {slot}")))
-        };
-        let (d, k) = match logits {
-            Ok(logits) => (take(0)?, logits),
-            Err([d, k]) => (take(d)?, take(k)?),
+            AfterHead::Heads(heads, run) => {
+                let shapes = [heads.descriptors_shape(), heads.logits_shape()];
+                let [raw, logits] =
+                    filled_pair(shapes, |raw, logits| heads.run(src, logits, raw, pool))?;
+                let [d] = one(run.run([raw, normals.clone()])?)?;
+                (d, logits)
+            }
+            AfterHead::Native(heads, lifting) => {
+                let shapes = [heads.descriptors_shape(), heads.logits_shape()];
+                let [raw, logits] =
+                    filled_pair(shapes, |raw, logits| heads.run(src, logits, raw, pool))?;
+                let raw = values(&raw, "the raw descriptors", shapes[0].iter().product())?;
+                let n = values(
+                    &normals,
+                    "the normals",
+                    normal_head::output_shape(input).iter().product(),
+                )?;
+                let d = filled(&lifting.descriptors_shape(), |d| {
+                    lifting.run(raw, n, d, pool)
+                })?;
+                (d, logits)
+            }
         };
         Ok([d, k, normals].into_iter().collect())
     }
+}
+
+/// The two outputs of a plan that makes both.
+fn two(outputs: Vec<TValue>) -> Result<[TValue; 2]> {
+    let n = outputs.len();
+    outputs
+        .try_into()
+        .map_err(|_| Error::Inference(format!("{n} outputs after the normal head, expected 2")))
+}
+
+/// The one output of a plan that makes only the descriptors.
+fn one(outputs: Vec<TValue>) -> Result<[TValue; 1]> {
+    let n = outputs.len();
+    outputs
+        .try_into()
+        .map_err(|_| Error::Inference(format!("{n} outputs after the heads, expected 1")))
 }

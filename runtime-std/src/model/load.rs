@@ -21,6 +21,7 @@ use super::proto_check;
 use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
 use crate::native::conv_heads::ConvHeads;
+use crate::native::lifting::Lifting;
 use crate::native::normal_head::{self, NormalHead};
 use crate::native::stem::Stem;
 
@@ -43,28 +44,52 @@ pub(super) struct Loaded {
     pub pool: Option<Arc<ThreadPool>>,
 }
 
-/// A native normal head and the plan of the graph after it.
+/// A native normal head and what runs after it.
 pub(super) struct LoadedHead {
     pub native: NormalHead,
-    /// From the head's input (or, with native keypoint and descriptor
-    /// heads, the raw descriptors) and the normals to the other outputs.
+    pub after: AfterHead<HeadPlan>,
+}
+
+/// A plan after the native normal head, and the positions of the outputs
+/// it makes (`descriptors`, then `logits` where it makes them).
+pub(super) struct HeadPlan {
     pub plan: Arc<TypedRunnableModel>,
-    pub after: AfterHead,
+    pub index: Vec<usize>,
 }
 
-/// What runs after the native normal head besides the plan.
+/// What runs after the native normal head: `P` is tract's part, a graph
+/// while loading and a plan once loaded.
 #[derive(Debug)]
-pub(super) enum AfterHead {
-    /// The plan runs the keypoint and descriptor heads too: the positions
-    /// of `descriptors` and `logits` in its outputs.
-    Tract([usize; 2]),
-    /// The native keypoint and descriptor heads; the plan makes only
-    /// `descriptors`.
-    Native(ConvHeads),
+pub(super) enum AfterHead<P> {
+    /// tract runs the keypoint and descriptor heads and the lifting, from
+    /// the head's input and the normals.
+    Tract(P),
+    /// The native keypoint and descriptor heads; tract runs the lifting,
+    /// from the raw descriptors and the normals, to `descriptors` alone.
+    Heads(ConvHeads, P),
+    /// The native heads and the native lifting: no tract after the head.
+    Native(ConvHeads, Box<Lifting>),
 }
 
-/// The graphs around a native normal head: before it, after it.
-type HeadSplit = (NormalHead, InferenceModel, InferenceModel);
+impl<P> AfterHead<P> {
+    /// The same with tract's part turned into `Q` by `f`, which is told
+    /// whether the graph makes the logits too.
+    pub fn try_map<Q>(self, f: impl FnOnce(P, bool) -> Result<Q>) -> Result<AfterHead<Q>> {
+        Ok(match self {
+            Self::Tract(p) => AfterHead::Tract(f(p, true)?),
+            Self::Heads(heads, p) => AfterHead::Heads(heads, f(p, false)?),
+            Self::Native(heads, lifting) => AfterHead::Native(heads, lifting),
+        })
+    }
+}
+
+impl std::fmt::Debug for HeadPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HeadPlan")
+            .field("index", &self.index)
+            .finish_non_exhaustive()
+    }
+}
 
 fn invalid(e: tract_onnx::prelude::TractError) -> Error {
     Error::ModelInvalid(format!("{e:#}"))
@@ -101,7 +126,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         true => split_head(&proto, &model, config)?,
         false => None,
     };
-    let Some(((native, before, after), heads)) = split else {
+    let Some((native, before, after)) = split else {
         let t1 = Instant::now();
         let (typed, index) = typed_checked(model, config.input)?;
         let t2 = Instant::now();
@@ -111,10 +136,11 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         return Ok(loaded);
     };
     let t1 = Instant::now();
-    let before = unwind_to_error("type analysis", || before.into_typed())?;
-    let after = unwind_to_error("type analysis", || after.into_typed())?;
+    let typed = |m: InferenceModel| unwind_to_error("type analysis", || m.into_typed());
+    let before = typed(before)?;
+    let after = after.try_map(|m, _| typed(m))?;
     let optimise = |m: TypedModel| unwind_to_error("optimisation", || m.into_optimized());
-    let mut loaded = with_head(native, heads, [before, after], config, optimise, [t0, t1])?;
+    let mut loaded = with_head(native, before, after, config, optimise, [t0, t1])?;
     loaded.stem = stem;
     Ok(loaded)
 }
@@ -124,48 +150,43 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
 /// `marks`: when loading started and when typing did.
 pub(super) fn with_head(
     native: NormalHead,
-    heads: Option<ConvHeads>,
-    [before, after]: [TypedModel; 2],
+    before: TypedModel,
+    after: AfterHead<TypedModel>,
     config: &ModelConfig,
     optimise: impl Fn(TypedModel) -> Result<TypedModel>,
     [t0, t1]: [Instant; 2],
 ) -> Result<Loaded> {
     check_head_input(&before, native.input_shape())?;
-    let after_head = match heads {
-        Some(heads) => {
-            check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME])?;
-            AfterHead::Native(heads)
-        }
-        None => {
-            let index =
-                check_named_outputs(&after, config.input, &[DESCRIPTORS_NAME, LOGITS_NAME])?;
-            AfterHead::Tract([index[0], index[1]])
-        }
-    };
+    let after = after.try_map(|m, logits| {
+        let wanted: &[&str] = match logits {
+            true => &[DESCRIPTORS_NAME, LOGITS_NAME],
+            false => &[DESCRIPTORS_NAME],
+        };
+        let index = check_named_outputs(&m, config.input, wanted)?;
+        Ok((m, index))
+    })?;
     let t2 = Instant::now();
-    let (before, after) = (optimise(before)?, optimise(after)?);
+    let before = optimise(before)?;
+    let after = after.try_map(|(m, index), _| Ok((optimise(m)?, index)))?;
     let mut loaded = runnable(before, OutputIndex([0, 1, 2]), config.threads, [t0, t1, t2])?;
-    let plan = after
-        .into_runnable_with_options(&run_options(&loaded.pool))
-        .map_err(invalid)?;
+    let options = run_options(&loaded.pool);
+    let after = after.try_map(|(m, index), _| {
+        let plan = m.into_runnable_with_options(&options).map_err(invalid)?;
+        Ok(HeadPlan { plan, index })
+    })?;
     loaded.timings.optimise = t2.elapsed();
-    loaded.head = Some(LoadedHead {
-        native,
-        plan,
-        after: after_head,
-    });
+    loaded.head = Some(LoadedHead { native, after });
     Ok(loaded)
 }
 
 /// The native normal head and the graphs before and after it, where all
-/// can be had, with the native keypoint and descriptor heads where
-/// `config` asks for them and they can be had too (the graph after the
-/// normal head then starts after them); `None` otherwise.
+/// can be had, with the native keypoint and descriptor heads and lifting
+/// where `config` asks for them and they can be had too; `None` otherwise.
 fn split_head(
     proto: &pb::ModelProto,
     model: &InferenceModel,
     config: &ModelConfig,
-) -> Result<Option<(HeadSplit, Option<ConvHeads>)>> {
+) -> Result<Option<(NormalHead, InferenceModel, AfterHead<InferenceModel>)>> {
     let Some((weights, cut)) = graph_match::normal_head::find(proto, model) else {
         return Ok(None);
     };
@@ -183,27 +204,38 @@ fn split_head(
         true => split_heads(proto, model, cut, config)?,
         false => None,
     };
-    let (heads, after) = match heads {
-        Some((heads, after)) => (Some(heads), after),
-        None => (None, after),
-    };
-    Ok(Some(((native, before, after), heads)))
+    Ok(Some((
+        native,
+        before,
+        heads.unwrap_or(AfterHead::Tract(after)),
+    )))
 }
 
-/// The native keypoint and descriptor heads and the graph after them (from
-/// the raw descriptors and the normals), where both can be had.
+/// The native keypoint and descriptor heads and what runs after them (the
+/// native lifting, or tract's graph of it), where the heads can be had.
 fn split_heads(
     proto: &pb::ModelProto,
     model: &InferenceModel,
     cut: graph_match::normal_head::HeadCut,
     config: &ModelConfig,
-) -> Result<Option<(ConvHeads, InferenceModel)>> {
+) -> Result<Option<AfterHead<InferenceModel>>> {
     let Some((weights, heads_cut)) = graph_match::conv_heads::find(proto, model, cut.input) else {
         return Ok(None);
     };
     let Some(heads) = ConvHeads::new(Arc::new(weights), config.input) else {
         return Ok(None);
     };
+    let lifting = match (
+        config.native_lifting,
+        model.outlet_label(heads_cut.raw_descriptors),
+    ) {
+        (true, Some(raw)) => graph_match::lifting::find(proto, model, raw)
+            .and_then(|w| Lifting::new(Arc::new(w), config.input)),
+        _ => None,
+    };
+    if let Some(lifting) = lifting {
+        return Ok(Some(AfterHead::Native(heads, Box::new(lifting))));
+    }
     let shapes = [
         heads.descriptors_shape(),
         normal_head::output_shape(config.input),
@@ -211,7 +243,7 @@ fn split_heads(
     let after = unwind_to_error("splitting the keypoint and descriptor heads", || {
         graph_match::conv_heads::after(model, heads_cut, cut.output, shapes)
     })?;
-    Ok(after.map(|after| (heads, after)))
+    Ok(after.map(|after| AfterHead::Heads(heads, after)))
 }
 
 /// Checks that the graph before the head ends in its input.

@@ -70,6 +70,11 @@ pub struct ModelConfig {
     /// native too (default); `false` leaves them to tract. Compiled models
     /// always leave them to tract. See [`Model::native_heads`].
     pub native_heads: bool,
+    /// Run the lifting (3D-GFL and the descriptors' normalisation) with
+    /// liftfeat's own kernels where the graph and the CPU allow and the
+    /// keypoint and descriptor heads are native too (default); `false`
+    /// leaves it to tract. See [`Model::native_lifting`].
+    pub native_lifting: bool,
 }
 
 impl ModelConfig {
@@ -81,6 +86,7 @@ impl ModelConfig {
             native_stem: true,
             native_normals: true,
             native_heads: true,
+            native_lifting: true,
         }
     }
 
@@ -112,6 +118,12 @@ impl ModelConfig {
     /// off.
     pub const fn with_native_heads(mut self, native: bool) -> Self {
         self.native_heads = native;
+        self
+    }
+
+    /// Turns the native lifting on (the default) or off.
+    pub const fn with_native_lifting(mut self, native: bool) -> Self {
+        self.native_lifting = native;
         self
     }
 
@@ -332,6 +344,16 @@ impl Model {
     /// [`ModelConfig::native_heads`] is off. Never for compiled models.
     pub fn native_heads(&self) -> bool {
         self.head.as_ref().is_some_and(|h| h.native_heads())
+    }
+
+    /// Whether the network's lifting (3D-GFL and the descriptors' L2
+    /// normalisation) runs natively (liftfeat's kernels), after native
+    /// keypoint and descriptor heads ([`Model::native_heads`]), so that
+    /// tract runs nothing after the normal head: for ONNX graphs whose
+    /// lifting is in the form `tools/liftfeat/export.py` writes, unless
+    /// [`ModelConfig::native_lifting`] is off. Never for compiled models.
+    pub fn native_lifting(&self) -> bool {
+        self.head.as_ref().is_some_and(|h| h.native_lifting())
     }
 
     /// How long loading this model took (zero for a [`Model::fork`]).

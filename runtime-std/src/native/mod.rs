@@ -6,6 +6,7 @@
 //! | `stem` | the input normalisation and the first three stages |
 //! | `normal_head` | the normal head (three x2 decoder steps to unit normals) |
 //! | `conv_heads` | the keypoint and descriptor heads (chains of 3x3 convolutions on the 1/8 map) |
+//! | `lifting` | the 3D-GFL lifting: dense layers and attention over the cells, then the L2 normalisation |
 //!
 //! `crate::model` finds these parts in an ONNX graph
 //! (`model::graph_match`), hands their weights here and runs tract on the
@@ -13,5 +14,6 @@
 
 pub(crate) mod conv3x3;
 pub(crate) mod conv_heads;
+pub(crate) mod lifting;
 pub(crate) mod normal_head;
 pub(crate) mod stem;

@@ -101,3 +101,33 @@ fn compiled_models_leave_the_heads_to_tract() {
     let model = Model::from_bytes(&compiled, config(&f)).unwrap();
     assert!(!model.native_heads());
 }
+
+#[test]
+fn the_lifting_gives_tract_outputs_and_can_be_turned_off() {
+    // The default model's lifting is in the exporter's form (the seeded
+    // fixture's, PyTorch's fixed-size export, is left to tract).
+    let f = Fixture::open("trained").unwrap();
+    let input = f.f32("left/input").data;
+    let mut tract =
+        Model::from_path(f.model_path(), config(&f).with_native_lifting(false)).unwrap();
+    assert!(!tract.native_lifting());
+    assert_eq!(tract.native_heads(), kernel_here());
+    let want = all_outputs(&mut tract, &input);
+    for threads in [1, 2] {
+        let c = config(&f).with_threads(threads);
+        let mut native = Model::from_path(f.model_path(), c).unwrap();
+        assert_eq!(native.native_lifting(), kernel_here());
+        let got = all_outputs(&mut native, &input);
+        assert_close(&got, &want, c, &format!("{threads} thread(s)"));
+        let mut fork = native.fork().unwrap();
+        assert_eq!(fork.native_lifting(), native.native_lifting());
+        assert_eq!(all_outputs(&mut fork, &input), got);
+    }
+    let seeded = Fixture::seeded();
+    let model = Model::from_path(seeded.model_path(), config(&seeded)).unwrap();
+    assert!(!model.native_lifting());
+    let heads_off = config(&f).with_native_heads(false);
+    assert!(!Model::from_path(f.model_path(), heads_off)
+        .unwrap()
+        .native_lifting());
+}

@@ -9,14 +9,14 @@
 //! `tools/liftfeat/export.py` writes ([`FORMS`]). Any other form,
 //! an int8 graph for one, is left to tract.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 
 use liftfeat_core::view::GridSize;
 use liftfeat_core::NORMAL_CHANNELS;
-use sha2::{Digest, Sha256};
 use tract_onnx::pb;
 use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractResult};
 
+use super::fingerprint::{clip_min, constants, fingerprint, hex, Region};
 use super::graph_const::{constant, constant_of_any_shape};
 use crate::model::NORMALS_NAME;
 use crate::native::conv3x3::{Activation, PackedConv, TAPS};
@@ -75,13 +75,6 @@ pub(crate) struct HeadCut {
     pub output: OutletId,
 }
 
-/// The head's nodes: those under [`SCOPE`], in graph order.
-struct Region<'a> {
-    nodes: Vec<&'a pb::NodeProto>,
-    /// The one tensor from outside the region that is not a constant.
-    input: &'a str,
-}
-
 /// The head's weights and place, if the graph has the exported head and
 /// nothing outside it reads its inner tensors; `None` otherwise.
 pub(crate) fn find(
@@ -90,11 +83,11 @@ pub(crate) fn find(
 ) -> Option<(HeadWeights, HeadCut)> {
     let graph = proto.graph.as_ref()?;
     let region = region(graph)?;
-    let digest = hex(&fingerprint(graph, &region));
+    let digest = hex(&fingerprint(graph, &region, is_weight));
     let form = FORMS.iter().find(|(d, _)| *d == digest)?.1;
     let weights = weights(&region, form, model)?;
     let cut = HeadCut {
-        input: model.find_outlet_label(region.input)?,
+        input: model.find_outlet_label(region.inputs[0])?,
         output: model.find_outlet_label(NORMALS_NAME)?,
     };
     Some((weights, cut))
@@ -136,121 +129,15 @@ fn region(graph: &pb::GraphProto) -> Option<Region<'_>> {
         .flat_map(|n| n.input.iter())
         .chain(graph.output.iter().map(|o| &o.name))
         .any(|t| made.contains(t.as_str()) && t != NORMALS_NAME);
-    (!leaks).then_some(Region { nodes, input })
+    (!leaks).then_some(Region {
+        nodes,
+        inputs: vec![input],
+    })
 }
 
-/// A constant tensor of the graph: an initializer, or a `Constant` node.
-enum Constant<'a> {
-    Initializer(&'a pb::TensorProto),
-    Node(&'a pb::NodeProto),
-}
-
-/// The graph's constant tensors by name.
-fn constants(graph: &pb::GraphProto) -> HashMap<&str, Constant<'_>> {
-    let initializers = graph
-        .initializer
-        .iter()
-        .map(|t| (t.name.as_str(), Constant::Initializer(t)));
-    let nodes = graph
-        .node
-        .iter()
-        .filter(|n| n.op_type == "Constant" && n.input.is_empty() && n.output.len() == 1)
-        .map(|n| (n.output[0].as_str(), Constant::Node(n)));
-    initializers.chain(nodes).collect()
-}
-
-/// A digest of what the region computes with, apart from the values of its
-/// convolution weights and biases: each node's operator, attributes and
-/// inputs (the head's input, another node's output by position, or a
-/// constant: its value, or only its shape for convolution weights).
-fn fingerprint(graph: &pb::GraphProto, region: &Region<'_>) -> Vec<u8> {
-    let constants = constants(graph);
-    let mut position: HashMap<&str, (usize, usize)> = HashMap::new();
-    for (n, node) in region.nodes.iter().enumerate() {
-        for (slot, out) in node.output.iter().enumerate() {
-            position.insert(out, (n, slot));
-        }
-    }
-    let mut digest = Sha256::new();
-    let mut put = |bytes: &[u8]| {
-        digest.update((bytes.len() as u64).to_le_bytes());
-        digest.update(bytes);
-    };
-    for node in &region.nodes {
-        put(node.op_type.as_bytes());
-        put(node.domain.as_bytes());
-        let mut attributes: Vec<&pb::AttributeProto> = node.attribute.iter().collect();
-        attributes.sort_by(|a, b| a.name.cmp(&b.name));
-        for a in attributes {
-            put(&attribute_bytes(a));
-        }
-        for (k, input) in node.input.iter().enumerate() {
-            // A Conv node's weights and bias (an initializer each).
-            let weight = node.op_type == "Conv" && k > 0;
-            let what = if input.is_empty() {
-                b"none".to_vec()
-            } else if input == region.input {
-                b"input".to_vec()
-            } else if let Some((n, slot)) = position.get(input.as_str()) {
-                format!("node {n} {slot}").into_bytes()
-            } else if let Some(c) = constants.get(input.as_str()) {
-                match c {
-                    Constant::Initializer(t) => tensor_bytes(t, !weight),
-                    Constant::Node(n) => n.attribute.iter().flat_map(attribute_bytes).collect(),
-                }
-            } else {
-                b"unknown".to_vec()
-            };
-            put(&what);
-        }
-        put(&(node.output.len() as u64).to_le_bytes());
-    }
-    digest.finalize().to_vec()
-}
-
-/// The bytes of an attribute, tensors included.
-fn attribute_bytes(a: &pb::AttributeProto) -> Vec<u8> {
-    let mut out = format!("{} {} {} {} ", a.name, a.r#type, a.f.to_bits(), a.i).into_bytes();
-    out.extend_from_slice(&a.s);
-    for v in &a.ints {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    for v in &a.floats {
-        out.extend_from_slice(&v.to_bits().to_le_bytes());
-    }
-    if let Some(t) = &a.t {
-        out.extend(tensor_bytes(t, true));
-    }
-    for t in &a.tensors {
-        out.extend(tensor_bytes(t, true));
-    }
-    out
-}
-
-/// A tensor's type and shape, and its values when `values`.
-fn tensor_bytes(t: &pb::TensorProto, values: bool) -> Vec<u8> {
-    let mut out = format!("tensor {} {:?} ", t.data_type, t.dims).into_bytes();
-    if values {
-        out.extend_from_slice(&t.raw_data);
-        for v in &t.float_data {
-            out.extend_from_slice(&v.to_bits().to_le_bytes());
-        }
-        for v in &t.int64_data {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        for v in &t.int32_data {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        for v in &t.double_data {
-            out.extend_from_slice(&v.to_bits().to_le_bytes());
-        }
-    }
-    out
-}
-
-/// Lower-case hex of `bytes`.
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
+/// A `Conv` node's weights and bias: only their shapes are fingerprinted.
+fn is_weight(node: &pb::NodeProto, slot: usize) -> bool {
+    node.op_type == "Conv" && slot > 0
 }
 
 /// One convolution node's weights (`outputs x inputs x 3 x 3`) and bias.
@@ -383,21 +270,6 @@ fn leaky_slope(region: &Region<'_>) -> Option<Activation> {
     Activation::leaky(first)
 }
 
-/// The lower bound of the head's one Clip (the normalisation's epsilon).
-fn clip_min(region: &Region<'_>, model: &InferenceModel) -> Option<f32> {
-    let clip = match region
-        .nodes
-        .iter()
-        .filter(|n| n.op_type == "Clip")
-        .collect::<Vec<_>>()[..]
-    {
-        [one] => *one,
-        _ => return None,
-    };
-    let min = constant(model, clip.input.get(1)?, &[])?;
-    min.first().copied().filter(|m| *m > 0.0)
-}
-
 /// The graph up to the head's input, and the graph from the head's input
 /// and output on (its other outputs), for `input`. `None` for the second
 /// when it would still need the graph's own input.
@@ -437,7 +309,7 @@ pub(crate) fn split(
 #[cfg(test)]
 pub(crate) fn region_digest(proto: &pb::ModelProto) -> Option<String> {
     let graph = proto.graph.as_ref()?;
-    Some(hex(&fingerprint(graph, &region(graph)?)))
+    Some(hex(&fingerprint(graph, &region(graph)?, is_weight)))
 }
 
 /// The form with this digest.

@@ -3,6 +3,7 @@
 
 use liftfeat_core::view::GridSize;
 
+use super::lifting;
 use super::normal_head::{self, Form};
 use super::stem;
 use crate::model::load;
@@ -122,4 +123,59 @@ fn a_changed_head_is_not_taken_for_the_exported_one() {
     for (what, p) in [("slope", slope), ("blend", blend), ("scope", scope)] {
         assert!(normal_head::find(&p, &model).is_none(), "{what}");
     }
+}
+
+/// The tensor the lifting reads the raw descriptors from, in both models.
+const RAW_DESCRIPTORS: &str = "/descriptor_head/layer/layer.3/layer/layer.0/Conv_output_0";
+
+#[test]
+fn the_exported_lifting_is_recognised() {
+    let (proto, model) = load::parse(&default_model()).expect("parses");
+    let digest = lifting::region_digest(&proto, RAW_DESCRIPTORS).expect("a lifting region");
+    let weights = lifting::find(&proto, &model, RAW_DESCRIPTORS);
+    let weights = weights.unwrap_or_else(|| panic!("digest {digest}"));
+    assert_eq!(weights.dim(), 64);
+    assert_eq!(weights.normal_values(), 192);
+    assert_eq!(weights.layers.len(), 3);
+    assert_eq!(weights.widest_hidden(), 128);
+    assert_eq!(weights.epsilon, 1e-12);
+    // PyTorch's own export fixes the input size in its reshapes and uses
+    // Softmax: another form, left to tract.
+    let (proto, model) = load::parse(&read(SEEDED_MODEL)).expect("parses");
+    assert!(lifting::region_digest(&proto, RAW_DESCRIPTORS).is_some());
+    assert!(lifting::find(&proto, &model, RAW_DESCRIPTORS).is_none());
+}
+
+#[test]
+fn a_changed_lifting_is_not_taken_for_the_exported_one() {
+    let (proto, model) = load::parse(&default_model()).expect("parses");
+    let graph_of = |p: &tract_onnx::pb::ModelProto| p.graph.clone().expect("graph");
+    // A ReLU turned into a sigmoid; the softmax's max turned into a mean.
+    let mut act = proto.clone();
+    let mut g = graph_of(&act);
+    let relu = g
+        .node
+        .iter_mut()
+        .find(|n| n.name == "/feature_boost/denc/encoder/encoder.1/Relu")
+        .expect("relu");
+    relu.op_type = "Sigmoid".into();
+    act.graph = Some(g);
+    let mut reduce = proto.clone();
+    let mut g = graph_of(&reduce);
+    let max = g
+        .node
+        .iter_mut()
+        .find(|n| n.name == "/feature_boost/attn_proj/layers.1/attn/ReduceMax")
+        .expect("reduce max");
+    max.op_type = "ReduceMean".into();
+    reduce.graph = Some(g);
+    for (what, p) in [("activation", act), ("reduction", reduce)] {
+        assert!(
+            lifting::find(&p, &model, RAW_DESCRIPTORS).is_none(),
+            "{what}"
+        );
+    }
+    // Read from an earlier tensor: the region then holds the descriptor
+    // head too, which is no lifting.
+    assert!(lifting::find(&proto, &model, "/conv_fusion34/Conv_output_0").is_none());
 }
