@@ -1,5 +1,5 @@
-//! The instruction-set cap of every native kernel (matching, the native
-//! stem and normal head), set from the `LIFTFEAT_ISA` environment variable,
+//! The instruction-set cap of every native kernel (matching and the
+//! network's native parts), set from the `LIFTFEAT_ISA` environment variable,
 //! so that the AVX2 or scalar paths can be measured and tested on a host
 //! that has more.
 
@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 
 /// The environment variable read once per process: `avx512`, `avx2`,
 /// `neon` or `scalar`. Unset: every kernel the CPU has. `scalar` leaves the
-/// network's first stages and normal head to tract.
+/// network's native parts to tract.
 pub const ISA_ENV: &str = "LIFTFEAT_ISA";
 
 /// The variable's value as parsed once: `Ok(None)` when unset.

@@ -561,9 +561,17 @@ fn bench_json_says_which_parts_ran_natively() {
     // The default model: every part has kernels on the same CPUs, for this
     // size.
     let native = bench(None, &[]);
-    for part in ["native_normals", "native_heads", "native_lifting"] {
+    for part in [
+        "native_fusion",
+        "native_normals",
+        "native_heads",
+        "native_lifting",
+    ] {
         assert_eq!(native[part], native["native_stem"], "{part}: {native}");
     }
+    let fusion_in_tract = bench(None, &["--no-native-fusion"]);
+    assert_eq!(fusion_in_tract["native_fusion"], false);
+    assert_eq!(fusion_in_tract["native_lifting"], native["native_lifting"]);
     let lifting_in_tract = bench(None, &["--no-native-lifting"]);
     assert_eq!(lifting_in_tract["native_lifting"], false);
     assert_eq!(lifting_in_tract["native_heads"], native["native_heads"]);

@@ -144,6 +144,9 @@ struct Report {
     native_heads: bool,
     /// Whether its lifting ran natively (`Model::native_lifting`).
     native_lifting: bool,
+    /// Whether its stages 4-5 and fusion ran natively
+    /// (`Model::native_fusion`).
+    native_fusion: bool,
     keypoints: usize,
     matches: usize,
     load_parse_ms: f64,
@@ -268,6 +271,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let native_normals = ex.backend().native_normals();
     let native_heads = ex.backend().native_heads();
     let native_lifting = ex.backend().native_lifting();
+    let native_fusion = ex.backend().native_fusion();
     let mut m = matcher(args.int8, c.threads())?;
     let (mut fa, mut fb, mut mm) = (Features::new(), Features::new(), Matches::new());
     let mut stages: [Vec<Duration>; 6] = Default::default();
@@ -334,6 +338,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             native_normals,
             native_heads,
             native_lifting,
+            native_fusion,
             keypoints: fa.len(),
             matches: mm.len(),
             load_parse_ms: ms(load.parse),
@@ -367,13 +372,14 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         );
     }
     println!(
-        "{w}x{h}, {} iterations, {} thread(s){}{}{}{}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
+        "{w}x{h}, {} iterations, {} thread(s){}{}{}{}{}{}: {} + {} keypoints, {} matches | load: parse {:.0} ms, \
          optimise {:.0} ms | median per image: preprocess {pre:.2} ms, network {net:.2} ms, \
          decode {dec:.2} ms, sampling {samp:.2} ms, extract {total:.2} ms | median per pair: matching {mat:.2} ms",
         args.iters,
         c.threads(),
         if args.int8 { ", int8 matching" } else { "" },
         if native_stem { ", native stem" } else { "" },
+        if native_fusion { ", native stages 4-5 and fusion" } else { "" },
         if native_normals { ", native normal head" } else { "" },
         if native_heads { ", native keypoint and descriptor heads" } else { "" },
         if native_lifting { ", native lifting" } else { "" },

@@ -114,6 +114,11 @@ pub struct ModelArgs {
     /// SIMD kernels (the native stem; same outputs up to rounding).
     #[arg(long)]
     no_native_stem: bool,
+    /// Leave the network's stages 4-5 and fusion to tract instead of
+    /// liftfeat's SIMD kernels (same outputs up to rounding; implied by
+    /// `--no-native-stem` and `--no-native-normals`).
+    #[arg(long)]
+    no_native_fusion: bool,
     /// Leave the network's normal head to tract instead of liftfeat's SIMD
     /// kernels (the native normal head; same outputs up to rounding).
     #[arg(long)]
@@ -271,6 +276,7 @@ impl ModelArgs {
             .with_native_normals(!self.no_native_normals)
             .with_native_heads(!self.no_native_heads)
             .with_native_lifting(!self.no_native_lifting)
+            .with_native_fusion(!self.no_native_fusion)
     }
 }
 

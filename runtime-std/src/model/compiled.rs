@@ -34,7 +34,7 @@ use super::graph_match;
 use super::integrity::sha256_hex;
 use super::load::{
     check_head_input, check_named_outputs, check_outputs, cut_stem, parse, pin_input, runnable,
-    shape_err, typed_checked, unwind_to_error, with_head, AfterHead, Loaded,
+    shape_err, typed_checked, unwind_to_error, with_head, AfterHead, Front, Loaded,
 };
 use super::{ModelConfig, DESCRIPTORS_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
@@ -349,7 +349,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     let native = NormalHead::new_or_scalar(Arc::new(weights), config.input)
         .ok_or_else(|| refused("the native normal head cannot run this input size"))?;
     let (first, second) = payload.split_at(parts.graph);
-    let before = read_graph(&nnef, linked, first)?;
+    let before = Front::Tract(read_graph(&nnef, linked, first)?);
     let after = AfterHead::Tract(read_graph(&nnef, linked, second)?);
     let t1 = Instant::now();
     let optimise = |mut m: TypedModel| {

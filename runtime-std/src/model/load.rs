@@ -21,6 +21,7 @@ use super::proto_check;
 use super::{LoadTimings, ModelConfig, DESCRIPTORS_NAME, INPUT_NAME, LOGITS_NAME};
 use crate::error::{Error, Result};
 use crate::native::conv_heads::ConvHeads;
+use crate::native::fusion::Fusion;
 use crate::native::lifting::Lifting;
 use crate::native::normal_head::{self, NormalHead};
 use crate::native::stem::Stem;
@@ -32,16 +33,27 @@ const CHANNEL_AXIS: usize = 1;
 
 /// The result of [`load`].
 pub(super) struct Loaded {
-    /// The graph, or with a native normal head, the graph up to the head.
-    pub plan: Arc<TypedRunnableModel>,
+    /// What runs before the native normal head (or all of the graph).
+    pub front: Front,
     pub index: OutputIndex,
     pub timings: LoadTimings,
-    /// The native stem, when the plan starts after it.
+    /// The native stem, when the front starts after it.
     pub stem: Option<Stem>,
-    /// The native normal head, when the plan stops before it.
+    /// The native normal head, when the front stops before it.
     pub head: Option<LoadedHead>,
     /// The model's own thread pool (`threads > 1`), shared with tract.
     pub pool: Option<Arc<ThreadPool>>,
+}
+
+/// What runs from the stem's output (or the image) to the normal head's
+/// input (or the graph's outputs): `P` is tract's part, a graph while
+/// loading and a plan once loaded.
+#[derive(Debug)]
+pub(super) enum Front<P = Arc<TypedRunnableModel>> {
+    /// tract's part.
+    Tract(P),
+    /// The native fusion, between the native stem and normal head.
+    Native(Box<Fusion>),
 }
 
 /// A native normal head and what runs after it.
@@ -126,6 +138,10 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         true => split_head(&proto, &model, config)?,
         false => None,
     };
+    let (stem, stem_output) = match stem {
+        Some((stem, label)) => (Some(stem), Some(label)),
+        None => (None, None),
+    };
     let Some((native, before, after)) = split else {
         let t1 = Instant::now();
         let (typed, index) = typed_checked(model, config.input)?;
@@ -135,9 +151,16 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         loaded.stem = stem;
         return Ok(loaded);
     };
+    let fusion = match (config.native_fusion, &stem, &stem_output) {
+        (true, Some(stem), Some(x3)) => split_fusion(&proto, &before, x3, stem, &native, config),
+        _ => None,
+    };
     let t1 = Instant::now();
     let typed = |m: InferenceModel| unwind_to_error("type analysis", || m.into_typed());
-    let before = typed(before)?;
+    let before = match fusion {
+        Some(fusion) => Front::Native(Box::new(fusion)),
+        None => Front::Tract(typed(before)?),
+    };
     let after = after.try_map(|m, _| typed(m))?;
     let optimise = |m: TypedModel| unwind_to_error("optimisation", || m.into_optimized());
     let mut loaded = with_head(native, before, after, config, optimise, [t0, t1])?;
@@ -145,18 +168,40 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
     Ok(loaded)
 }
 
+/// The native fusion from the stem's output `x3` to the normal head's
+/// input (the output of `before`, the graph between them), where it can be
+/// had and fits between them.
+fn split_fusion(
+    proto: &pb::ModelProto,
+    before: &InferenceModel,
+    x3: &str,
+    stem: &Stem,
+    head: &NormalHead,
+    config: &ModelConfig,
+) -> Option<Fusion> {
+    let features = before.outlet_label(*before.output_outlets().ok()?.first()?)?;
+    let model = before;
+    let weights = graph_match::fusion::find(proto, model, x3, features)?;
+    let fusion = Fusion::new(Arc::new(weights), config.input)?;
+    let fits =
+        fusion.input_shape() == stem.output_shape() && fusion.output_shape() == head.input_shape();
+    fits.then_some(fusion)
+}
+
 /// The loaded model of the typed graphs before and after a native normal
 /// head: checks them, optimises each with `optimise`, builds their plans.
 /// `marks`: when loading started and when typing did.
 pub(super) fn with_head(
     native: NormalHead,
-    before: TypedModel,
+    before: Front<TypedModel>,
     after: AfterHead<TypedModel>,
     config: &ModelConfig,
     optimise: impl Fn(TypedModel) -> Result<TypedModel>,
     [t0, t1]: [Instant; 2],
 ) -> Result<Loaded> {
-    check_head_input(&before, native.input_shape())?;
+    if let Front::Tract(before) = &before {
+        check_head_input(before, native.input_shape())?;
+    }
     let after = after.try_map(|m, logits| {
         let wanted: &[&str] = match logits {
             true => &[DESCRIPTORS_NAME, LOGITS_NAME],
@@ -166,17 +211,35 @@ pub(super) fn with_head(
         Ok((m, index))
     })?;
     let t2 = Instant::now();
-    let before = optimise(before)?;
-    let after = after.try_map(|(m, index), _| Ok((optimise(m)?, index)))?;
-    let mut loaded = runnable(before, OutputIndex([0, 1, 2]), config.threads, [t0, t1, t2])?;
-    let options = run_options(&loaded.pool);
+    let pool = thread_pool(config.threads)?;
+    let options = run_options(&pool);
+    let front = match before {
+        Front::Tract(m) => {
+            let plan = optimise(m)?
+                .into_runnable_with_options(&options)
+                .map_err(invalid)?;
+            Front::Tract(plan)
+        }
+        Front::Native(fusion) => Front::Native(fusion),
+    };
     let after = after.try_map(|(m, index), _| {
-        let plan = m.into_runnable_with_options(&options).map_err(invalid)?;
+        let plan = optimise(m)?
+            .into_runnable_with_options(&options)
+            .map_err(invalid)?;
         Ok(HeadPlan { plan, index })
     })?;
-    loaded.timings.optimise = t2.elapsed();
-    loaded.head = Some(LoadedHead { native, after });
-    Ok(loaded)
+    Ok(Loaded {
+        front,
+        index: OutputIndex([0, 1, 2]),
+        timings: LoadTimings {
+            parse: t1 - t0,
+            typing: t2 - t1,
+            optimise: t2.elapsed(),
+        },
+        stem: None,
+        head: Some(LoadedHead { native, after }),
+        pool,
+    })
 }
 
 /// The native normal head and the graphs before and after it, where all
@@ -269,22 +332,23 @@ pub(super) fn check_head_input(before: &TypedModel, shape: [usize; 4]) -> Result
     Ok(())
 }
 
-/// The graph without its stem, and the stem, where both can be had;
-/// otherwise the graph unchanged.
+/// The graph without its stem, and the stem with the name of its output
+/// tensor, where both can be had; otherwise the graph unchanged.
 fn split_stem(
     proto: &pb::ModelProto,
     model: InferenceModel,
     config: &ModelConfig,
-) -> Result<(InferenceModel, Option<Stem>)> {
+) -> Result<(InferenceModel, Option<(Stem, String)>)> {
     let Some((weights, outlet)) = graph_match::stem::find(proto, &model) else {
         return Ok((model, None));
     };
-    match Stem::new(Arc::new(weights), config.input) {
-        Some(native) => {
+    let label = model.outlet_label(outlet).map(str::to_string);
+    match (Stem::new(Arc::new(weights), config.input), label) {
+        (Some(native), Some(label)) => {
             let shape = native.output_shape();
-            Ok((cut_stem(model, outlet, shape)?, Some(native)))
+            Ok((cut_stem(model, outlet, shape)?, Some((native, label))))
         }
-        None => Ok((model, None)),
+        _ => Ok((model, None)),
     }
 }
 
@@ -336,7 +400,7 @@ pub(super) fn runnable(
         .map_err(invalid)?;
     let t3 = Instant::now();
     Ok(Loaded {
-        plan,
+        front: Front::Tract(plan),
         index,
         timings: LoadTimings {
             parse: t1 - t0,

@@ -31,7 +31,7 @@ use tract_onnx::prelude::tract_linalg::multithread::{current_tract_executor, Exe
 use tract_onnx::prelude::{IntoTValue, TValue, TVec, Tensor, TypedRunnableModel, TypedSimpleState};
 
 use crate::error::{Error, Result};
-use crate::native::stem;
+use crate::native::{fusion, stem};
 use head::Head;
 use outputs::{OutputIndex, OutputStore};
 pub use precision::{ModelPrecision, UnknownPrecision};
@@ -75,6 +75,11 @@ pub struct ModelConfig {
     /// keypoint and descriptor heads are native too (default); `false`
     /// leaves it to tract. See [`Model::native_lifting`].
     pub native_lifting: bool,
+    /// Run stages 4-5 and the fusion with liftfeat's own SIMD kernels
+    /// where the graph and the CPU allow and the stem and normal head are
+    /// native too (default); `false` leaves them to tract. See
+    /// [`Model::native_fusion`].
+    pub native_fusion: bool,
 }
 
 impl ModelConfig {
@@ -87,6 +92,7 @@ impl ModelConfig {
             native_normals: true,
             native_heads: true,
             native_lifting: true,
+            native_fusion: true,
         }
     }
 
@@ -124,6 +130,12 @@ impl ModelConfig {
     /// Turns the native lifting on (the default) or off.
     pub const fn with_native_lifting(mut self, native: bool) -> Self {
         self.native_lifting = native;
+        self
+    }
+
+    /// Turns the native stages 4-5 and fusion on (the default) or off.
+    pub const fn with_native_fusion(mut self, native: bool) -> Self {
+        self.native_fusion = native;
         self
     }
 
@@ -174,8 +186,8 @@ impl LoadTimings {
 /// A loaded, optimised LiftFeat network with a pinned `1 x 1 x H x W` input.
 #[derive(Debug)]
 pub struct Model {
-    plan: Arc<TypedRunnableModel>,
-    state: TypedSimpleState,
+    /// What runs before the native normal head (or all of the graph).
+    front: Front,
     config: ModelConfig,
     index: OutputIndex,
     outputs: OutputStore,
@@ -225,13 +237,8 @@ impl Model {
         } else {
             load::load(bytes, &config)?
         };
-        let state = loaded
-            .plan
-            .spawn()
-            .map_err(|e| Error::ModelInvalid(format!("{e:#}")))?;
         Ok(Self {
-            plan: loaded.plan,
-            state,
+            front: Front::new(loaded.front)?,
             config,
             index: loaded.index,
             outputs: OutputStore::default(),
@@ -290,13 +297,8 @@ impl Model {
     /// # Errors
     /// [`Error::ModelInvalid`] if tract cannot create a run state.
     pub fn fork(&self) -> Result<Self> {
-        let state = self
-            .plan
-            .spawn()
-            .map_err(|e| Error::ModelInvalid(format!("{e:#}")))?;
         Ok(Self {
-            plan: Arc::clone(&self.plan),
-            state,
+            front: self.front.fork()?,
             config: self.config,
             index: self.index,
             outputs: OutputStore::default(),
@@ -356,6 +358,16 @@ impl Model {
         self.head.as_ref().is_some_and(|h| h.native_lifting())
     }
 
+    /// Whether stages 4-5 and the fusion run natively (liftfeat's
+    /// kernels), between the native stem and normal head: for ONNX graphs
+    /// whose part is in the form `tools/liftfeat/export.py` writes, on
+    /// CPUs with a SIMD kernel, unless [`ModelConfig::native_fusion`] is
+    /// off. With the native heads and lifting too, tract runs no part of
+    /// the network: it only parses the graph. Never for compiled models.
+    pub fn native_fusion(&self) -> bool {
+        matches!(self.front, Front::Native(..))
+    }
+
     /// How long loading this model took (zero for a [`Model::fork`]).
     pub fn load_timings(&self) -> LoadTimings {
         self.timings
@@ -378,23 +390,72 @@ impl Model {
             _ => None,
         };
         let pool = self.pool.as_ref().or(default.as_ref()).map(|p| &**p);
-        let tensor = match &mut self.stem {
+        let (input, shape, from_stem): (&[f32], [usize; 4], bool) = match &mut self.stem {
             Some((stem, out)) => {
                 stem.run(image, out, pool);
-                Tensor::from_shape(&stem.output_shape(), out).map_err(inference)?
+                (out, stem.output_shape(), true)
             }
-            None => Tensor::from_shape(&[1, 1, height, width], image).map_err(inference)?,
+            None => (image, [1, 1, height, width], false),
         };
-        let inputs: TVec<TValue> = std::iter::once(tensor.into_tvalue()).collect();
-        let outputs = self.state.run(inputs).map_err(inference);
-        vector_state::clear_upper_halves();
-        let outputs = outputs?;
+        let outputs = match &mut self.front {
+            Front::Tract(_, state) => {
+                let tensor = Tensor::from_shape(&shape, input).map_err(inference)?;
+                let inputs: TVec<TValue> = std::iter::once(tensor.into_tvalue()).collect();
+                let outputs = state.run(inputs).map_err(inference);
+                vector_state::clear_upper_halves();
+                outputs?
+            }
+            Front::Native(fusion, out) => {
+                if !from_stem || input.len() != fusion.input_shape().iter().product::<usize>() {
+                    return Err(Error::Inference(
+                        "the native fusion reads the native stem's output".into(),
+                    ));
+                }
+                fusion.run(input, out, pool);
+                let tensor = Tensor::from_shape(&fusion.output_shape(), out).map_err(inference)?;
+                std::iter::once(tensor.into_tvalue()).collect()
+            }
+        };
         let outputs = match &mut self.head {
             Some(head) => head.run(outputs, self.config.input, pool)?,
             None => outputs,
         };
         self.outputs.store(outputs, &self.index)?;
         Ok(())
+    }
+}
+
+/// What runs from the stem's output (or the image) to the normal head's
+/// input (or all outputs).
+#[derive(Debug)]
+enum Front {
+    /// tract's plan and its run state.
+    Tract(Arc<TypedRunnableModel>, TypedSimpleState),
+    /// The native fusion and its output buffer.
+    Native(Box<fusion::Fusion>, Vec<f32>),
+}
+
+impl Front {
+    fn new(loaded: load::Front) -> Result<Self> {
+        Ok(match loaded {
+            load::Front::Tract(plan) => {
+                let state = plan.spawn().map_err(invalid)?;
+                Self::Tract(plan, state)
+            }
+            load::Front::Native(fusion) => {
+                let out = vec![0.0; fusion.output_shape().iter().product()];
+                Self::Native(fusion, out)
+            }
+        })
+    }
+
+    fn fork(&self) -> Result<Self> {
+        Ok(match self {
+            Self::Tract(plan, _) => Self::Tract(Arc::clone(plan), plan.spawn().map_err(invalid)?),
+            Self::Native(fusion, out) => {
+                Self::Native(Box::new(fusion.fork()), vec![0.0; out.len()])
+            }
+        })
     }
 }
 

@@ -6,6 +6,8 @@
 //! | `stem` | the input normalisation and the first three stages |
 //! | `normal_head` | the normal head (three x2 decoder steps to unit normals) |
 //! | `conv_heads` | the keypoint and descriptor heads (chains of 3x3 convolutions on the 1/8 map) |
+//! | `fusion` | stages 4-5 and the fusion of stages 3-5 into the 1/8 feature map |
+//! | `upsample` | the bilinear x2 upsampling as the exporter writes it |
 //! | `lifting` | the 3D-GFL lifting: dense layers and attention over the cells, then the L2 normalisation |
 //!
 //! `crate::model` finds these parts in an ONNX graph
@@ -14,6 +16,8 @@
 
 pub(crate) mod conv3x3;
 pub(crate) mod conv_heads;
+pub(crate) mod fusion;
 pub(crate) mod lifting;
 pub(crate) mod normal_head;
 pub(crate) mod stem;
+pub(crate) mod upsample;

@@ -21,6 +21,7 @@ mod integrity;
 mod limits;
 mod matcher_threads;
 mod model;
+mod native_fusion;
 mod native_heads;
 mod native_normals;
 mod native_stem;

@@ -4,36 +4,11 @@
 // Helpers outside #[test] functions fail the test by panicking, as tests do.
 #![allow(clippy::unwrap_used, clippy::panic)]
 
-use liftfeat::{Model, ModelConfig};
+use liftfeat::Model;
 use liftfeat_tests::Fixture;
 
-use crate::support::native::{config, kernel_here, max_diff};
+use crate::support::native::{assert_close, config, kernel_here};
 use crate::support::outputs::{all_outputs, with_output};
-
-/// Largest difference allowed between the native heads and tract, per
-/// descriptor or normal value (as for the native normal head:
-/// `native_normals.rs`).
-const TOLERANCE: f32 = 1e-3;
-/// The same for logits, sums of 1152 products per layer over six layers
-/// (both within `parity.rs`'s 1e-2 of PyTorch).
-const LOGIT_TOLERANCE: f32 = 1e-2;
-
-/// Fails unless `got` and `want` ([`all_outputs`] of a model with `c`)
-/// agree within the tolerances.
-fn assert_close(got: &[f32], want: &[f32], c: ModelConfig, what: &str) {
-    let cells = c.input.height / 8 * (c.input.width / 8);
-    let (d, k) = (64 * cells, 65 * cells);
-    assert_eq!(got.len(), want.len());
-    let ranges = [
-        (0..d, TOLERANCE),
-        (d..d + k, LOGIT_TOLERANCE),
-        (d + k..got.len(), TOLERANCE),
-    ];
-    for (part, (range, tol)) in ["descriptors", "logits", "normals"].iter().zip(ranges) {
-        let diff = max_diff(&got[range.clone()], &want[range]);
-        assert!(diff <= tol, "{what}: {part} differ by {diff}");
-    }
-}
 
 /// Both parity fixtures: the default model and the seeded one (PyTorch's
 /// plain export).

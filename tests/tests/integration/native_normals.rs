@@ -9,34 +9,8 @@ use std::path::PathBuf;
 use liftfeat::{Model, ModelConfig};
 use liftfeat_tests::Fixture;
 
-use crate::support::native::{config, kernel_here, max_diff};
+use crate::support::native::{assert_close, config, kernel_here};
 use crate::support::outputs::{all_outputs, with_output};
-
-/// Largest difference allowed between the native head and tract, per
-/// descriptor or normal value (both are within 1e-3 of PyTorch:
-/// `parity.rs`).
-const TOLERANCE: f32 = 1e-3;
-/// The same for logits, which the head does not touch: the graph before
-/// the head is optimised on its own, and tract's sums then differ by up to
-/// 2e-3 from the whole graph's (both within `parity.rs`'s 1e-2 of PyTorch).
-const LOGIT_TOLERANCE: f32 = 1e-2;
-
-/// Fails unless `got` and `want` ([`all_outputs`] of a model with `c`)
-/// agree within the tolerances.
-fn assert_close(got: &[f32], want: &[f32], c: ModelConfig, what: &str) {
-    let cells = c.input.height / 8 * (c.input.width / 8);
-    let (d, k) = (64 * cells, 65 * cells);
-    assert_eq!(got.len(), want.len());
-    let ranges = [
-        (0..d, TOLERANCE),
-        (d..d + k, LOGIT_TOLERANCE),
-        (d + k..got.len(), TOLERANCE),
-    ];
-    for (part, (range, tol)) in ["descriptors", "logits", "normals"].iter().zip(ranges) {
-        let diff = max_diff(&got[range.clone()], &want[range]);
-        assert!(diff <= tol, "{what}: {part} differ by {diff}");
-    }
-}
 
 /// Both parity fixtures: the default model (the exporter's direct form)
 /// and the seeded one (PyTorch's plain form).

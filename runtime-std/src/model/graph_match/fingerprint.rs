@@ -1,19 +1,56 @@
 //! Recognising a part of an exported graph by its form: a digest of what
 //! its nodes compute with, apart from the values of its weights.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use sha2::{Digest, Sha256};
 use tract_onnx::pb;
 use tract_onnx::prelude::InferenceModel;
 
 use super::graph_const::constant;
+use crate::native::conv3x3::Activation;
 
 /// Some of a graph's nodes, in graph order, that compute from `inputs`
 /// (tensors from outside them that are not constants).
 pub(crate) struct Region<'a> {
     pub nodes: Vec<&'a pb::NodeProto>,
     pub inputs: Vec<&'a str>,
+}
+
+/// The nodes `output` needs, back to `inputs`, in graph order; `None` if
+/// they need any other tensor that is not a constant (the graph's input,
+/// for one).
+pub(crate) fn backward_region<'a>(
+    graph: &'a pb::GraphProto,
+    output: &'a str,
+    inputs: &[&'a str],
+) -> Option<Region<'a>> {
+    let made: HashMap<&str, &pb::NodeProto> = graph
+        .node
+        .iter()
+        .flat_map(|n| n.output.iter().map(move |o| (o.as_str(), n)))
+        .collect();
+    let constants = constants(graph);
+    let mut needed: HashSet<*const pb::NodeProto> = HashSet::new();
+    let mut todo = vec![output];
+    while let Some(tensor) = todo.pop() {
+        if tensor.is_empty() || inputs.contains(&tensor) || constants.contains_key(tensor) {
+            continue;
+        }
+        let node = made.get(tensor)?;
+        if needed.insert(*node as *const pb::NodeProto) {
+            todo.extend(node.input.iter().map(String::as_str));
+        }
+    }
+    let nodes = graph
+        .node
+        .iter()
+        .filter(|n| needed.contains(&(*n as *const pb::NodeProto)))
+        .collect();
+    Some(Region {
+        nodes,
+        inputs: inputs.to_vec(),
+    })
 }
 
 /// A constant tensor of the graph: an initializer, or a `Constant` node.
@@ -150,4 +187,25 @@ pub(crate) fn clip_min(region: &Region<'_>, model: &InferenceModel) -> Option<f3
     };
     let min = constant(model, clip.input.get(1)?, &[])?;
     min.first().copied().filter(|m| *m > 0.0)
+}
+
+/// The slope of the region's LeakyReLUs (all equal).
+pub(crate) fn leaky_slope(region: &Region<'_>) -> Option<Activation> {
+    /// ONNX's default LeakyRelu alpha.
+    const DEFAULT_ALPHA: f32 = 0.01;
+    let mut slopes = region
+        .nodes
+        .iter()
+        .filter(|n| n.op_type == "LeakyRelu")
+        .map(|n| {
+            n.attribute
+                .iter()
+                .find(|a| a.name == "alpha")
+                .map_or(DEFAULT_ALPHA, |a| a.f)
+        });
+    let first = slopes.next()?;
+    if slopes.any(|s| s != first) {
+        return None;
+    }
+    Activation::leaky(first)
 }

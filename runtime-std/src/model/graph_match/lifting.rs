@@ -9,13 +9,13 @@
 //! equal the digest of a form the native lifting implements ([`FORMS`]).
 //! Any other form is left to tract.
 
-use std::collections::{HashMap, HashSet};
-
 use liftfeat_core::{CELL, NORMAL_CHANNELS};
 use tract_onnx::pb;
 use tract_onnx::prelude::InferenceModel;
 
-use super::fingerprint::{clip_min, constants, fingerprint, hex, Constant, Region};
+use super::fingerprint::{
+    backward_region, clip_min, constants, fingerprint, hex, Constant, Region,
+};
 use super::graph_const::constant_of_any_shape;
 use crate::model::{DESCRIPTORS_NAME, NORMALS_NAME};
 use crate::native::lifting::linear::Linear;
@@ -40,7 +40,7 @@ pub(crate) fn find(
     raw: &str,
 ) -> Option<LiftingWeights> {
     let graph = proto.graph.as_ref()?;
-    let region = region(graph, raw)?;
+    let region = backward_region(graph, DESCRIPTORS_NAME, &[raw, NORMALS_NAME])?;
     if !FORMS.contains(&hex(&fingerprint(graph, &region, is_weight)).as_str()) {
         return None;
     }
@@ -52,7 +52,8 @@ pub(crate) fn find(
 #[cfg(test)]
 pub(crate) fn region_digest(proto: &pb::ModelProto, raw: &str) -> Option<String> {
     let graph = proto.graph.as_ref()?;
-    Some(hex(&fingerprint(graph, &region(graph, raw)?, is_weight)))
+    let region = backward_region(graph, DESCRIPTORS_NAME, &[raw, NORMALS_NAME])?;
+    Some(hex(&fingerprint(graph, &region, is_weight)))
 }
 
 /// A dense layer's weights and bias: only their shapes are fingerprinted.
@@ -62,38 +63,6 @@ fn is_weight(node: &pb::NodeProto, slot: usize) -> bool {
         "Add" => true,
         _ => false,
     }
-}
-
-/// The nodes `descriptors` needs, back to `raw` and the normals, in graph
-/// order; `None` if they need any other tensor that is not a constant.
-fn region<'a>(graph: &'a pb::GraphProto, raw: &'a str) -> Option<Region<'a>> {
-    let made: HashMap<&str, &pb::NodeProto> = graph
-        .node
-        .iter()
-        .flat_map(|n| n.output.iter().map(move |o| (o.as_str(), n)))
-        .collect();
-    let constants = constants(graph);
-    let inputs = [raw, NORMALS_NAME];
-    let mut needed: HashSet<*const pb::NodeProto> = HashSet::new();
-    let mut todo = vec![DESCRIPTORS_NAME];
-    while let Some(tensor) = todo.pop() {
-        if tensor.is_empty() || inputs.contains(&tensor) || constants.contains_key(tensor) {
-            continue;
-        }
-        let node = made.get(tensor)?;
-        if needed.insert(*node as *const pb::NodeProto) {
-            todo.extend(node.input.iter().map(String::as_str));
-        }
-    }
-    let nodes = graph
-        .node
-        .iter()
-        .filter(|n| needed.contains(&(*n as *const pb::NodeProto)))
-        .collect();
-    Some(Region {
-        nodes,
-        inputs: inputs.to_vec(),
-    })
 }
 
 /// The weights of a region whose fingerprint is a known form: its MatMul

@@ -3,6 +3,7 @@
 pub(crate) mod conv_heads;
 pub(crate) mod conv_node;
 pub(crate) mod fingerprint;
+pub(crate) mod fusion;
 pub(crate) mod graph_const;
 pub(crate) mod lifting;
 pub(crate) mod normal_head;

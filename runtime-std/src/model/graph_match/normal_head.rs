@@ -16,10 +16,10 @@ use liftfeat_core::NORMAL_CHANNELS;
 use tract_onnx::pb;
 use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractResult};
 
-use super::fingerprint::{clip_min, constants, fingerprint, hex, Region};
+use super::fingerprint::{clip_min, constants, fingerprint, hex, leaky_slope, Region};
 use super::graph_const::{constant, constant_of_any_shape};
 use crate::model::NORMALS_NAME;
-use crate::native::conv3x3::{Activation, PackedConv, TAPS};
+use crate::native::conv3x3::{PackedConv, TAPS};
 use crate::native::normal_head::{input_shape, output_shape, HeadWeights, LAYERS};
 
 /// Scope of the head's nodes in the exported graph.
@@ -247,27 +247,6 @@ fn stacked(parts: &[&[NodeConv]]) -> Option<PackedConv> {
         bias.extend_from_slice(b);
     }
     PackedConv::new(inputs, bias.len(), &weights, &bias)
-}
-
-/// The slope of the head's LeakyReLUs (all equal).
-fn leaky_slope(region: &Region<'_>) -> Option<Activation> {
-    /// ONNX's default LeakyRelu alpha.
-    const DEFAULT_ALPHA: f32 = 0.01;
-    let mut slopes = region
-        .nodes
-        .iter()
-        .filter(|n| n.op_type == "LeakyRelu")
-        .map(|n| {
-            n.attribute
-                .iter()
-                .find(|a| a.name == "alpha")
-                .map_or(DEFAULT_ALPHA, |a| a.f)
-        });
-    let first = slopes.next()?;
-    if slopes.any(|s| s != first) {
-        return None;
-    }
-    Activation::leaky(first)
 }
 
 /// The graph up to the head's input, and the graph from the head's input

@@ -3,6 +3,7 @@
 
 use liftfeat_core::view::GridSize;
 
+use super::fusion;
 use super::lifting;
 use super::normal_head::{self, Form};
 use super::stem;
@@ -178,4 +179,25 @@ fn a_changed_lifting_is_not_taken_for_the_exported_one() {
     // Read from an earlier tensor: the region then holds the descriptor
     // head too, which is no lifting.
     assert!(lifting::find(&proto, &model, "/conv_fusion34/Conv_output_0").is_none());
+}
+
+/// Stage 3's output and the fused 1/8 map, in the exported graphs.
+const STAGE3: &str = "/MaxPool_2_output_0";
+const FUSED: &str = "/conv_fusion34/Conv_output_0";
+
+#[test]
+fn the_exported_fusion_is_recognised() {
+    let (proto, model) = load::parse(&default_model()).expect("parses");
+    let digest = fusion::region_digest(&proto, STAGE3, FUSED).expect("a fusion region");
+    let weights = fusion::find(&proto, &model, STAGE3, FUSED);
+    let weights = weights.unwrap_or_else(|| panic!("digest {digest}"));
+    assert_eq!(weights.input_channels(), 64);
+    assert_eq!(weights.output_channels(), 64);
+    assert_eq!(weights.act, Activation::leaky(SLOPE).expect("slope"));
+    // PyTorch's own export upsamples with Resize: another form.
+    let (proto, model) = load::parse(&read(SEEDED_MODEL)).expect("parses");
+    assert!(fusion::find(&proto, &model, STAGE3, FUSED).is_none());
+    // From another tensor the region is another one.
+    let (proto, model) = load::parse(&default_model()).expect("parses");
+    assert!(fusion::find(&proto, &model, "/MaxPool_3_output_0", FUSED).is_none());
 }

@@ -46,6 +46,9 @@ use rayon::ThreadPool;
 
 pub(crate) use layout::{Activation, Layout, PackedConv, Pass, BORDER, PAIR, TAPS};
 
+/// Columns of the narrowest SIMD tile (AVX2, NEON).
+pub(crate) const TILE_COLUMNS: usize = 8;
+
 /// The SIMD kernel family this CPU runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Isa {
@@ -129,6 +132,18 @@ impl Isa {
         None
     }
 
+    /// The family of this CPU (this one or a narrower) and the column
+    /// count to compute for maps `width` wide: `width` where a family tiles
+    /// it, else `width` rounded up to [`TILE_COLUMNS`]; the caller keeps
+    /// the extra columns zero, so that they read as the zero border.
+    pub fn tiling(self, width: usize) -> Option<(Self, usize)> {
+        if let Some(isa) = self.for_width(width) {
+            return Some((isa, width));
+        }
+        let columns = width.next_multiple_of(TILE_COLUMNS);
+        Some((self.for_width(columns)?, columns))
+    }
+
     /// Runs the kernel of this family.
     ///
     /// # Safety
@@ -159,6 +174,46 @@ impl Isa {
                 scalar::conv(src, sl, conv, dl, pairs, act, pool, write);
             }
         }
+    }
+}
+
+/// Zeroes columns `width..columns` of rows `0..height` of channels
+/// `channels` of `map` (laid out as `layout`, `columns` wide): the extra
+/// columns of a map computed wider than it is ([`Isa::tiling`]).
+pub(crate) fn zero_extra_columns(
+    map: &mut [f32],
+    layout: &Layout,
+    channels: Range<usize>,
+    width: usize,
+) {
+    if width >= layout.width {
+        return;
+    }
+    for c in channels {
+        for y in 0..layout.height as isize {
+            let at = layout.index(c, y, 0);
+            map[at + width..at + layout.width].fill(0.0);
+        }
+    }
+}
+
+/// Copies the first `width` columns of every row of `map` (laid out as
+/// `layout`) into the dense `out`.
+pub(crate) fn copy_out(map: &[f32], layout: &Layout, width: usize, out: &mut [f32]) {
+    let rows = layout.channels * layout.height;
+    debug_assert_eq!(out.len(), rows * width);
+    for (r, dst) in out.chunks_exact_mut(width).enumerate() {
+        let at = layout.index(r / layout.height, (r % layout.height) as isize, 0);
+        dst.copy_from_slice(&map[at..at + width]);
+    }
+}
+
+/// Copies the dense `src` (`layout.channels x layout.height x width`)
+/// into the first `width` columns of every row of `map`.
+pub(crate) fn copy_in(src: &[f32], layout: &Layout, width: usize, map: &mut [f32]) {
+    for (r, row) in src.chunks_exact(width).enumerate() {
+        let at = layout.index(r / layout.height, (r % layout.height) as isize, 0);
+        map[at..at + width].copy_from_slice(row);
     }
 }
 

@@ -21,7 +21,7 @@
 mod weights;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 use std::sync::Arc;
 
@@ -29,13 +29,8 @@ use liftfeat_core::view::GridSize;
 use liftfeat_core::CELL;
 use rayon::ThreadPool;
 
-use super::conv3x3::{split_rows, Isa, Layout, Pass, PAIR};
+use super::conv3x3::{copy_in, copy_out, split_rows, zero_extra_columns, Isa, Layout, Pass, PAIR};
 pub(crate) use weights::{Chain, HeadsWeights, Layer, IDENTITY};
-
-/// Columns of the narrowest SIMD tile (AVX2, NEON): a 1/8 map whose width
-/// no family tiles is computed this much wider, its extra columns zeroed
-/// between layers so that they read as the zero border.
-const TILE_COLUMNS: usize = 8;
 
 /// The two heads with their buffers, for one input size.
 #[derive(Debug)]
@@ -65,13 +60,7 @@ impl ConvHeads {
         if !exact || grid.height == 0 || grid.width == 0 || !grid.height.is_multiple_of(PAIR) {
             return None;
         }
-        let (isa, columns) = match isa.for_width(grid.width) {
-            Some(isa) => (isa, grid.width),
-            None => {
-                let columns = grid.width.next_multiple_of(TILE_COLUMNS);
-                (isa.for_width(columns)?, columns)
-            }
-        };
+        let (isa, columns) = isa.tiling(grid.width)?;
         let plane = Layout::padded(1, grid.height, columns).plane;
         let widest = [&weights.keypoints, &weights.descriptors]
             .iter()
@@ -135,12 +124,7 @@ impl ConvHeads {
         let padded = self.layout(channels);
         // Only the map's own columns are ever written, so the border and
         // any extra columns stay zero.
-        for (c, plane) in features.chunks_exact(height * width).enumerate() {
-            for (y, row) in plane.chunks_exact(width).enumerate() {
-                let at = padded.index(c, y as isize, 0);
-                self.features[at..at + width].copy_from_slice(row);
-            }
-        }
+        copy_in(features, &padded, width, &mut self.features);
         let weights = Arc::clone(&self.weights);
         self.chain(&weights.keypoints, logits, pool);
         self.chain(&weights.descriptors, descriptors, pool);
@@ -183,19 +167,11 @@ impl ConvHeads {
                 // own pairs.
                 unsafe { isa.conv(&pass, range) };
             });
-            if !direct {
-                let map = &mut self.inner[i % 2];
-                for c in 0..dl.channels {
-                    for y in 0..height as isize {
-                        let row = dl.index(c, y, 0);
-                        if i == last {
-                            let to = (c * height + y as usize) * width;
-                            out[to..to + width].copy_from_slice(&map[row..row + width]);
-                        } else {
-                            map[row + width..row + self.columns].fill(0.0);
-                        }
-                    }
-                }
+            let map = &mut self.inner[i % 2];
+            if i < last {
+                zero_extra_columns(map, &dl, 0..dl.channels, width);
+            } else if !direct {
+                copy_out(map, &dl, width, out);
             }
             src = self.inner[i % 2].as_ptr();
         }

@@ -16,7 +16,13 @@ const TOLERANCE: f32 = 1e-4;
 
 /// `act(conv3x3(src) + bias)` of a dense `inputs x h x w` map, zero
 /// padding, written the plain way.
-fn direct(src: &[f32], conv: &PackedConv, act: Activation, h: usize, w: usize) -> Vec<f32> {
+pub(crate) fn direct(
+    src: &[f32],
+    conv: &PackedConv,
+    act: Activation,
+    h: usize,
+    w: usize,
+) -> Vec<f32> {
     let mut out = vec![0.0; conv.outputs * h * w];
     for o in 0..conv.outputs {
         for y in 0..h {

@@ -22,7 +22,6 @@
 #![allow(unsafe_code)]
 
 mod file;
-mod upsample;
 mod weights;
 
 #[cfg(test)]
@@ -35,8 +34,8 @@ use liftfeat_core::{CELL, NORMAL_CHANNELS};
 use rayon::ThreadPool;
 
 use super::conv3x3::{split_rows, Isa, Layout, PackedConv, Pass, BORDER, PAIR};
+use super::upsample::upsample;
 pub(crate) use file::{from_bytes, to_bytes};
-use upsample::upsample;
 pub(crate) use weights::{input_shape, output_shape, HeadWeights, LAYERS};
 
 /// Decoder steps: 1/8 -> 1/4 -> 1/2 -> full resolution.

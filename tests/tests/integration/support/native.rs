@@ -32,3 +32,29 @@ pub fn kernel_here() -> bool {
     #[cfg(not(target_arch = "x86_64"))]
     return cfg!(target_arch = "aarch64");
 }
+
+/// Largest difference allowed between a native part and tract, per
+/// descriptor or normal value (both are within 1e-3 of PyTorch:
+/// `parity.rs`).
+pub const TOLERANCE: f32 = 1e-3;
+/// The same for logits, sums over the keypoint head's six layers; tract's
+/// own plans of parts of the graph differ by up to 2e-3 from the whole
+/// graph's (all within `parity.rs`'s 1e-2 of PyTorch).
+pub const LOGIT_TOLERANCE: f32 = 1e-2;
+
+/// Fails unless `got` and `want` (`all_outputs` of a model with `c`)
+/// agree within the tolerances.
+pub fn assert_close(got: &[f32], want: &[f32], c: ModelConfig, what: &str) {
+    let cells = c.input.height / 8 * (c.input.width / 8);
+    let (d, k) = (64 * cells, 65 * cells);
+    assert_eq!(got.len(), want.len());
+    let ranges = [
+        (0..d, TOLERANCE),
+        (d..d + k, LOGIT_TOLERANCE),
+        (d + k..got.len(), TOLERANCE),
+    ];
+    for (part, (range, tol)) in ["descriptors", "logits", "normals"].iter().zip(ranges) {
+        let diff = max_diff(&got[range.clone()], &want[range]);
+        assert!(diff <= tol, "{what}: {part} differ by {diff}");
+    }
+}

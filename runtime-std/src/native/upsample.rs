@@ -5,9 +5,11 @@
 //! and 1/4, clamped at the edges. Same products and sums as the graph, so
 //! the same values.
 
+#![allow(unsafe_code)]
+
 use std::ops::Range;
 
-use super::super::conv3x3::Layout;
+use super::conv3x3::Layout;
 
 /// Weight of the nearer source sample.
 const NEAR: f32 = 0.75;
