@@ -22,7 +22,7 @@ compile`` (faster to load), in the same rounds.
 ``--tract-only`` adds our fp32 graph three times more, in the same rounds:
 with ``--no-native-heads`` (tract runs the keypoint and descriptor heads
 and the lifting), with ``--no-native-normals`` (the native stem only; tract
-runs the normal head on) and with ``--no-native-stem --no-native-normals``
+runs everything after it) and with ``--no-native-stem --no-native-normals``
 (tract runs the whole graph): the gain of each native part, side by side.
 
 ``--tract-knob KEY=VALUE`` (repeatable) adds our runtime once more per
@@ -170,7 +170,7 @@ def our_variants(args, compiled=None):
     and lifting in tract, with the native stem only, and on tract alone."""
     graphs = {"liftfeat fp32": (args.onnx, ())}
     if getattr(args, "tract_only", False):
-        graphs["liftfeat fp32 native stem and normal head only"] = (args.onnx, (NO_NATIVE_HEADS,))
+        graphs["liftfeat fp32 heads and lifting in tract"] = (args.onnx, (NO_NATIVE_HEADS,))
         graphs["liftfeat fp32 native stem only"] = (args.onnx, (NO_NATIVE_NORMALS,))
         graphs["liftfeat fp32 tract only"] = (args.onnx, TRACT_ONLY_FLAGS)
     if compiled is not None:

@@ -62,7 +62,7 @@ def test_tract_only_adds_the_fp32_graph_without_each_native_part():
     args = types.SimpleNamespace(onnx="f.onnx", int8=None, tract_knob=[], tract_only=True)
     assert our_variants(args) == {
         "liftfeat fp32": ("f.onnx", None, ()),
-        "liftfeat fp32 native stem and normal head only": ("f.onnx", None, ("--no-native-heads",)),
+        "liftfeat fp32 heads and lifting in tract": ("f.onnx", None, ("--no-native-heads",)),
         "liftfeat fp32 native stem only": ("f.onnx", None, ("--no-native-normals",)),
         "liftfeat fp32 tract only": ("f.onnx", None, ("--no-native-stem", "--no-native-normals")),
     }
