@@ -127,6 +127,6 @@ pub use liftfeat_core::sample::Interpolation;
 pub use liftfeat_core::view::GridSize;
 pub use liftfeat_core::{Keypoint, DESCRIPTOR_DIM, NORMAL_CHANNELS};
 pub use matcher::{Match, MatchOptions, Matcher, Matches, Precision, MIN_ROWS_PER_THREAD};
-pub use model::{LoadTimings, Model, ModelConfig, ModelPrecision, UnknownPrecision};
+pub use model::{LoadTimings, Model, ModelConfig, ModelPrecision, PartTimings, UnknownPrecision};
 pub use preprocess::{scaled_to_longest_side, ResizeMode};
 pub use to_view::ToImageView;

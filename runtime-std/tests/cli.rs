@@ -569,6 +569,16 @@ fn bench_json_says_which_parts_ran_natively() {
     ] {
         assert_eq!(native[part], native["native_stem"], "{part}: {native}");
     }
+    // Every part native: tract ran none of the network.
+    let parts = &native["network_parts_ms"];
+    let natives = ["stem", "fusion", "normal_head", "heads", "lifting"];
+    if native["native_stem"] == true {
+        assert_eq!(parts["tract"], 0.0, "{parts}");
+        assert!(
+            natives.iter().all(|p| parts[p].as_f64().unwrap() > 0.0),
+            "{parts}"
+        );
+    }
     let fusion_in_tract = bench(None, &["--no-native-fusion"]);
     assert_eq!(fusion_in_tract["native_fusion"], false);
     assert_eq!(fusion_in_tract["native_lifting"], native["native_lifting"]);
@@ -590,4 +600,7 @@ fn bench_json_says_which_parts_ran_natively() {
     let tract = bench(Some(&seeded), &["--no-native-stem", "--no-native-normals"]);
     assert_eq!(tract["native_normals"], false);
     assert_eq!(tract["native_stem"], false);
+    let parts = &tract["network_parts_ms"];
+    assert!(parts["tract"].as_f64().unwrap() > 0.0, "{parts}");
+    assert!(natives.iter().all(|p| parts[p] == 0.0), "{parts}");
 }

@@ -116,6 +116,21 @@ fn median(v: &mut [Duration]) -> Duration {
     v.get(v.len() / 2).copied().unwrap_or_default()
 }
 
+/// Parts of the network timed separately ([`NetworkParts`]).
+const PARTS: usize = 6;
+
+/// Median milliseconds of each part of the network
+/// (`liftfeat::PartTimings`); zero for a part that did not run.
+#[derive(Serialize, Debug)]
+struct NetworkParts {
+    stem: f64,
+    fusion: f64,
+    normal_head: f64,
+    heads: f64,
+    lifting: f64,
+    tract: f64,
+}
+
 /// What `--json` prints: milliseconds, medians over the timed iterations.
 #[derive(Serialize, Debug)]
 struct Report {
@@ -153,6 +168,9 @@ struct Report {
     load_optimise_ms: f64,
     preprocess_ms: f64,
     network_ms: f64,
+    /// Of the first image's network time, each native part's and tract's
+    /// (`Model::part_timings`).
+    network_parts_ms: NetworkParts,
     decode_ms: f64,
     sampling_ms: f64,
     /// Whole `extract_into` call, wall time.
@@ -275,6 +293,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let mut m = matcher(args.int8, c.threads())?;
     let (mut fa, mut fb, mut mm) = (Features::new(), Features::new(), Matches::new());
     let mut stages: [Vec<Duration>; 6] = Default::default();
+    let mut parts: [Vec<Duration>; PARTS] = Default::default();
     let mut peak = None;
     let bar = if args.json {
         ProgressBar::hidden()
@@ -290,6 +309,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         let t = Instant::now();
         let ta = ex.extract_into(&a.view(), &mut fa)?;
         let extract = t.elapsed();
+        let p = ex.backend().part_timings();
         if it == 0 {
             peak = peak_rss_mib();
         }
@@ -308,11 +328,19 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             ]) {
                 s.push(d);
             }
+            for (s, d) in
+                parts
+                    .iter_mut()
+                    .zip([p.stem, p.fusion, p.normal_head, p.heads, p.lifting, p.tract])
+            {
+                s.push(d);
+            }
         }
         bar.inc(1);
     }
     bar.finish_and_clear();
     let [pre, net, dec, samp, total, mat] = stages.map(|mut s| ms(median(&mut s)));
+    let [stem, fusion, normal_head, heads, lifting, tract] = parts.map(|mut s| ms(median(&mut s)));
     let mnn = if args.mnn {
         Some(mnn_bench(args.iters, c.threads())?)
     } else {
@@ -345,6 +373,14 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             load_optimise_ms: ms(load.typing + load.optimise),
             preprocess_ms: pre,
             network_ms: net,
+            network_parts_ms: NetworkParts {
+                stem,
+                fusion,
+                normal_head,
+                heads,
+                lifting,
+                tract,
+            },
             decode_ms: dec,
             sampling_ms: samp,
             extract_ms: total,

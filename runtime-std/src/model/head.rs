@@ -2,13 +2,17 @@
 //! head, then the native keypoint and descriptor heads and lifting where
 //! they were taken, and tract's plan for the rest.
 
+use std::time::Instant;
+
 use liftfeat_core::view::GridSize;
 use rayon::ThreadPool;
 use tract_onnx::prelude::{IntoTValue, TValue, TVec, Tensor, TypedSimpleState};
 
 use super::load::{AfterHead, HeadPlan, LoadedHead};
+use super::PartTimings;
 use super::{invalid, vector_state};
 use crate::error::{Error, Result};
+use crate::native::conv_heads::ConvHeads;
 use crate::native::normal_head;
 
 /// A plan after the head with its run state.
@@ -136,12 +140,14 @@ impl Head {
     }
 
     /// From the first plan's output (the head's input) to all three
-    /// outputs, in `outputs::OUTPUT_NAMES` order.
+    /// outputs, in `outputs::OUTPUT_NAMES` order; each part's time is
+    /// added to `parts`.
     pub(super) fn run(
         &mut self,
         before: TVec<TValue>,
         input: GridSize,
         pool: Option<&ThreadPool>,
+        parts: &mut PartTimings,
     ) -> Result<TVec<TValue>> {
         let features = before
             .into_iter()
@@ -149,34 +155,42 @@ impl Head {
             .ok_or_else(|| Error::Inference("no normal head input".into()))?;
         let want: usize = self.native.input_shape().iter().product();
         let src = values(&features, "the normal head's input", want)?;
+        let t0 = Instant::now();
         let normals = filled(&normal_head::output_shape(input), |dst| {
             self.native.run(src, dst, pool);
         })?;
+        let t1 = Instant::now();
+        parts.normal_head = t1 - t0;
+        let mut heads_run = |heads: &mut ConvHeads| {
+            let shapes = [heads.descriptors_shape(), heads.logits_shape()];
+            let out = filled_pair(shapes, |raw, logits| heads.run(src, logits, raw, pool));
+            parts.heads = t1.elapsed();
+            out
+        };
         let (d, k) = match &mut self.after {
             AfterHead::Tract(run) => {
                 let [d, k] = two(run.run([features.clone(), normals.clone()])?)?;
+                parts.tract += t1.elapsed();
                 (d, k)
             }
             AfterHead::Heads(heads, run) => {
-                let shapes = [heads.descriptors_shape(), heads.logits_shape()];
-                let [raw, logits] =
-                    filled_pair(shapes, |raw, logits| heads.run(src, logits, raw, pool))?;
+                let [raw, logits] = heads_run(heads)?;
+                let t2 = Instant::now();
                 let [d] = one(run.run([raw, normals.clone()])?)?;
+                parts.tract += t2.elapsed();
                 (d, logits)
             }
             AfterHead::Native(heads, lifting) => {
-                let shapes = [heads.descriptors_shape(), heads.logits_shape()];
-                let [raw, logits] =
-                    filled_pair(shapes, |raw, logits| heads.run(src, logits, raw, pool))?;
-                let raw = values(&raw, "the raw descriptors", shapes[0].iter().product())?;
-                let n = values(
-                    &normals,
-                    "the normals",
-                    normal_head::output_shape(input).iter().product(),
-                )?;
+                let [raw, logits] = heads_run(heads)?;
+                let t2 = Instant::now();
+                let raw_len = heads.descriptors_shape().iter().product();
+                let raw = values(&raw, "the raw descriptors", raw_len)?;
+                let n_len = normal_head::output_shape(input).iter().product();
+                let n = values(&normals, "the normals", n_len)?;
                 let d = filled(&lifting.descriptors_shape(), |d| {
                     lifting.run(raw, n, d, pool)
                 })?;
+                parts.lifting = t2.elapsed();
                 (d, logits)
             }
         };

@@ -21,7 +21,7 @@ mod vector_state;
 
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use liftfeat_core::backend::{Backend, NetworkOutputs};
 use liftfeat_core::view::GridSize;
@@ -183,6 +183,26 @@ impl LoadTimings {
     }
 }
 
+/// How long each part of the network took in the last run
+/// ([`Model::part_timings`]): each native part, and tract's plans
+/// together; a part that did not run is zero.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct PartTimings {
+    /// The native stem (the input normalisation and the first stages).
+    pub stem: Duration,
+    /// The native stages 4-5 and fusion.
+    pub fusion: Duration,
+    /// The native normal head.
+    pub normal_head: Duration,
+    /// The native keypoint and descriptor heads.
+    pub heads: Duration,
+    /// The native lifting.
+    pub lifting: Duration,
+    /// tract's plans, whatever parts they ran.
+    pub tract: Duration,
+}
+
 /// A loaded, optimised LiftFeat network with a pinned `1 x 1 x H x W` input.
 #[derive(Debug)]
 pub struct Model {
@@ -199,6 +219,8 @@ pub struct Model {
     head: Option<Head>,
     /// The model's own thread pool (`threads > 1`), shared with tract.
     pool: Option<Arc<ThreadPool>>,
+    /// Each part's time in the last run.
+    parts: PartTimings,
 }
 
 impl Model {
@@ -246,6 +268,7 @@ impl Model {
             stem: loaded.stem.map(with_buffer),
             head: loaded.head.map(Head::new).transpose()?,
             pool: loaded.pool,
+            parts: PartTimings::default(),
         })
     }
 
@@ -306,6 +329,7 @@ impl Model {
             stem: self.stem.as_ref().map(|(s, _)| with_buffer(s.fork())),
             head: self.head.as_ref().map(Head::fork).transpose()?,
             pool: self.pool.clone(),
+            parts: PartTimings::default(),
         })
     }
 
@@ -368,6 +392,12 @@ impl Model {
         matches!(self.front, Front::Native(..))
     }
 
+    /// How long each part of the network took in the last run (all zero
+    /// before the first).
+    pub fn part_timings(&self) -> PartTimings {
+        self.parts
+    }
+
     /// How long loading this model took (zero for a [`Model::fork`]).
     pub fn load_timings(&self) -> LoadTimings {
         self.timings
@@ -390,19 +420,24 @@ impl Model {
             _ => None,
         };
         let pool = self.pool.as_ref().or(default.as_ref()).map(|p| &**p);
+        let mut parts = PartTimings::default();
+        let t0 = Instant::now();
         let (input, shape, from_stem): (&[f32], [usize; 4], bool) = match &mut self.stem {
             Some((stem, out)) => {
                 stem.run(image, out, pool);
+                parts.stem = t0.elapsed();
                 (out, stem.output_shape(), true)
             }
             None => (image, [1, 1, height, width], false),
         };
+        let t1 = Instant::now();
         let outputs = match &mut self.front {
             Front::Tract(_, state) => {
                 let tensor = Tensor::from_shape(&shape, input).map_err(inference)?;
                 let inputs: TVec<TValue> = std::iter::once(tensor.into_tvalue()).collect();
                 let outputs = state.run(inputs).map_err(inference);
                 vector_state::clear_upper_halves();
+                parts.tract = t1.elapsed();
                 outputs?
             }
             Front::Native(fusion, out) => {
@@ -412,14 +447,16 @@ impl Model {
                     ));
                 }
                 fusion.run(input, out, pool);
+                parts.fusion = t1.elapsed();
                 let tensor = Tensor::from_shape(&fusion.output_shape(), out).map_err(inference)?;
                 std::iter::once(tensor.into_tvalue()).collect()
             }
         };
         let outputs = match &mut self.head {
-            Some(head) => head.run(outputs, self.config.input, pool)?,
+            Some(head) => head.run(outputs, self.config.input, pool, &mut parts)?,
             None => outputs,
         };
+        self.parts = parts;
         self.outputs.store(outputs, &self.index)?;
         Ok(())
     }
