@@ -49,9 +49,10 @@ pub fn host_isa() -> Isa {
         .unwrap_or(Isa::Scalar)
 }
 
-/// The kernel family the native stem and normal head run on under the
-/// current cap (`"avx512"`, `"avx2"`, `"neon"`), or `None` when tract runs
-/// them (no family of this CPU is allowed).
+/// The kernel family the network's native parts run on under the current
+/// cap (`"avx512"`, `"avx2"`, `"neon"`; a map width the widest family does
+/// not tile uses a narrower one), or `None` when tract runs them (no family
+/// of this CPU is allowed).
 pub fn native_network_isa() -> Option<&'static str> {
     crate::native::conv3x3::Isa::detect().map(|isa| isa.name())
 }

@@ -144,7 +144,7 @@ struct Report {
     host_isa: &'static str,
     /// The cap set by `LIFTFEAT_ISA` (`None`: unset, no cap).
     max_isa: Option<&'static str>,
-    /// The kernels of the native stem and normal head (`None`: tract's).
+    /// The kernels of the network's native parts (`None`: tract's).
     native_isa: Option<&'static str>,
     /// The kernels that matched f32 and int8 descriptors.
     matching_isa_f32: &'static str,

@@ -1,5 +1,6 @@
 //! `liftfeat compile`: an ONNX model compiled for one input size
-//! ([`liftfeat::Model::compile`]), which `--model` then loads faster.
+//! ([`liftfeat::Model::compile`]), which `--model` then loads faster than
+//! the ONNX of a graph the native kernels do not take.
 
 use std::path::PathBuf;
 

@@ -80,7 +80,8 @@ enum Command {
     Eval(eval_cmd::EvalArgs),
     /// Frame-to-frame visual odometry over a folder of frames.
     Vo(vo_cmd::VoArgs),
-    /// Compile a model for one input size: a file `--model` loads faster.
+    /// Compile a model for one input size, for graphs the native kernels do
+    /// not take (tract's typed plan; `--model` loads it faster than their ONNX).
     Compile(compile_cmd::CompileArgs),
     /// Write the features and verified matches of a folder of images into a
     /// COLMAP database, for `colmap mapper` or `pycolmap.incremental_mapping`.

@@ -298,12 +298,15 @@ impl Model {
     /// Compiles an ONNX model for the input size of `config`: the bytes of
     /// a file that [`Model::from_bytes`] and [`Model::from_path`] load with
     /// tract's code generation only, skipping ONNX parsing, typing and
-    /// decluttering (faster; BENCHMARKS.md, "Compiled models"). The file holds one
+    /// decluttering (faster for graphs the native parts do not take; the
+    /// default model loads and runs faster from its ONNX, whose every part
+    /// is native: BENCHMARKS.md, "Compiled models"). The file holds one
     /// input size and is read only by this liftfeat version; its header
     /// carries the SHA-256 of the graph, checked at load. Only float graphs
     /// compile: tract 0.23 cannot store int8 QDQ graphs as NNEF. The file
     /// carries the native stem and normal head where the graph has them and
-    /// `config` asks for them, and then always runs them.
+    /// `config` asks for them, and then always runs them; tract runs the
+    /// rest.
     ///
     /// # Errors
     /// [`Error::InputSize`] for a bad `config`, otherwise as
