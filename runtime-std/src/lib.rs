@@ -28,7 +28,7 @@
 //! | [`image`], [`image_view`], [`to_view`] | decoding with a size limit; borrowed gray / RGB / RGBA buffers |
 //! | [`preprocess`] | gray conversion, padding, resize mode (MODEL.md §1) |
 //! | [`model`] | tract: load, pin the input size, check shapes, optimise, run; finds the natively run parts in the graph and runs tract around them |
-//! | `native` | the network parts run on liftfeat's own kernels: the stem (first three stages) and the normal head on SIMD 3x3 convolutions (AVX-512F, AVX2 + FMA, NEON) |
+//! | `native` | the network on liftfeat's own kernels: the stem, stages 4-5 and the fusion, the normal, keypoint and descriptor heads on SIMD 3x3 convolutions, the lifting on dense-layer tiles (AVX-512F, AVX2 + FMA, NEON) |
 //! | `postprocess` | calls into `liftfeat-core`: detection, sampling, quantization |
 //! | [`extract`], [`features`] | the pipeline and its output |
 //! | [`matcher`] | mutual nearest neighbours on f32 or int8 descriptors |
