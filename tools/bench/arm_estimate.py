@@ -354,6 +354,9 @@ def objdump_functions(text: str, contains: str) -> dict:
         m = _OBJ_FUNC.match(line)
         if m:
             name = m.group(2)
+            if name.startswith((".", "$")):
+                # A local label inside the current function (assembly kernels).
+                continue
             cur = name if contains in demangle(name) or contains in name else None
             if cur:
                 funcs[cur] = []
