@@ -481,7 +481,8 @@ def board_estimates(fits, mca, ghz_of=None):
         row = {"board": board, "core": core, "mca_model": model, "ghz": ghz}
         for prec, fit in fits.items():
             cycles = best = 0.0
-            top = max((v for (e, c), v in ipc.items() if c == model), default=OTHER_IPC)
+            top = max((v for (e, c), v in ipc.items() if c == model and not e.endswith("_peak")),
+                      default=OTHER_IPC)
             for part, n in fit["extract_parts_at_target"].items():
                 part_ipc = ipc.get((PART_EXTRACT.get(part, ""), model))
                 cycles += n / (part_ipc or OTHER_IPC)
@@ -545,13 +546,13 @@ def markdown(result) -> str:
             out.append(f"\nint8 / fp32 instructions per extract at {t}: {ratio:.2f}")
         out.append("")
     if result.get("mca"):
-        out.append("| extract | mcpu | cycles / iteration | IPC | work per cycle |")
+        out.append("| extract | mcpu | cycles / iteration | IPC | multiply-adds |")
         out.append("|---|---|---|---|---|")
         for m in result["mca"]:
             if "error" in m:
                 out.append(f"| {m['extract']} | {m['mcpu']} | no model | | |")
                 continue
-            work = "; ".join(f"{w['per_cycle']:.2f} {w['op']} ({w['what']})" for w in m["work"])
+            work = "; ".join(f"{w['per_cycle']:.2f} {w['op']}/cycle" for w in m["work"])
             out.append(f"| {m['extract']} | {m['mcpu']} | {m['cycles_per_iteration']:.2f} | {m['ipc']:.2f} | {work} |")
         out.append("")
     if result.get("boards"):
