@@ -97,6 +97,7 @@ class ExecCounter:
         self._size = {}
         self._symbol = {}
         self._counts = Counter()
+        self._parsed = {}
         self._by_symbol = Counter()
         self.total = 0
         self.traces = 0
@@ -140,11 +141,22 @@ class ExecCounter:
                 return
             self._sized(first)
             start = first.end()
-        found = TRACE.findall(data, start, end)
-        if found:
-            self._counts.update(ptr for _, ptr, _, _ in found)
-            self.traces += len(found)
-            self.cpus.update(cpu for cpu, _, _, _ in found)
+        # Every execution of a block logs the same line: count lines at C
+        # speed, parse each distinct one once.
+        lines = Counter(data[start:end].split(b"\n"))
+        for line, n in lines.items():
+            if not line.startswith(b"Trace "):
+                continue
+            parsed = self._parsed.get(line)
+            if parsed is None:
+                m = TRACE.match(line + b"\n")
+                if m is None:
+                    continue
+                parsed = self._parsed[line] = (m.group(1), m.group(2))
+            cpu, ptr = parsed
+            self._counts[ptr] += n
+            self.traces += n
+            self.cpus.add(cpu)
 
     def _sized(self, m: "re.Match") -> None:
         """The first trace after an IN block: that block's execution."""
