@@ -127,11 +127,16 @@ class ExecCounter:
 
     def _chunk(self, data: bytes) -> None:
         at = 0
-        for block in IN_BLOCK.finditer(data):
-            self._traces(data, at, block.start())
+        head = 0 if data.startswith(b"IN:") else data.find(b"\nIN:") + 1
+        while head > 0 or (head == 0 and data.startswith(b"IN:")):
+            block = IN_BLOCK.match(data, head)
+            self._traces(data, at, head)
             self._pending = len(INSN.findall(block.group(1)))
             self.blocks += 1
             at = block.end()
+            head = data.find(b"\nIN:", at - 1) + 1
+            if head == 0:
+                break
         self._traces(data, at, len(data))
 
     def _traces(self, data: bytes, start: int, end: int) -> None:
@@ -292,7 +297,8 @@ def qemu_count(qemu, cpu, argv, env=None, sysroot="/usr/aarch64-linux-gnu"):
         for t in readers:
             t.start()
         counter = ExecCounter()
-        with open(fifo, "rb", buffering=0) as log:
+        # Buffered: read(CHUNK) waits for a whole chunk, not for one line.
+        with open(fifo, "rb") as log:
             while True:
                 piece = log.read(CHUNK)
                 if not piece:
