@@ -84,7 +84,7 @@ fn values<'a>(value: &'a TValue, what: &str, want: usize) -> Result<&'a [f32]> {
 }
 
 /// A zero f32 tensor of `shape`, filled by `fill` on its values.
-fn filled(shape: &[usize], fill: impl FnOnce(&mut [f32])) -> Result<TValue> {
+pub(super) fn filled(shape: &[usize], fill: impl FnOnce(&mut [f32])) -> Result<TValue> {
     let mut tensor = Tensor::zero::<f32>(shape).map_err(inference)?;
     {
         let mut view = tensor.try_as_plain_ram_mut().map_err(inference)?;

@@ -142,7 +142,7 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         Some((stem, label)) => (Some(stem), Some(label)),
         None => (None, None),
     };
-    let Some((native, before, after)) = split else {
+    let Some((native, cut, after)) = split else {
         let t1 = Instant::now();
         let (typed, index) = typed_checked(model, config.input)?;
         let t2 = Instant::now();
@@ -152,14 +152,23 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
         return Ok(loaded);
     };
     let fusion = match (config.native_fusion, &stem, &stem_output) {
-        (true, Some(stem), Some(x3)) => split_fusion(&proto, &before, x3, stem, &native, config),
+        (true, Some(stem), Some(x3)) => {
+            split_fusion(&proto, &model, x3, cut, stem, &native, config)
+        }
         _ => None,
+    };
+    // tract's graph up to the normal head, where the fusion is not native.
+    let before = match fusion {
+        Some(fusion) => Front::Native(Box::new(fusion)),
+        None => Front::Tract(unwind_to_error("splitting the normal head", || {
+            graph_match::normal_head::before(&model, cut)
+        })?),
     };
     let t1 = Instant::now();
     let typed = |m: InferenceModel| unwind_to_error("type analysis", || m.into_typed());
-    let before = match fusion {
-        Some(fusion) => Front::Native(Box::new(fusion)),
-        None => Front::Tract(typed(before)?),
+    let before = match before {
+        Front::Tract(m) => Front::Tract(typed(m)?),
+        Front::Native(fusion) => Front::Native(fusion),
     };
     let after = after.try_map(|m, _| typed(m))?;
     let optimise = |m: TypedModel| unwind_to_error("optimisation", || m.into_optimized());
@@ -169,18 +178,17 @@ pub(super) fn load(bytes: &[u8], config: &ModelConfig) -> Result<Loaded> {
 }
 
 /// The native fusion from the stem's output `x3` to the normal head's
-/// input (the output of `before`, the graph between them), where it can be
-/// had and fits between them.
+/// input (`cut.input`), where it can be had and fits between them.
 fn split_fusion(
     proto: &pb::ModelProto,
-    before: &InferenceModel,
+    model: &InferenceModel,
     x3: &str,
+    cut: graph_match::normal_head::HeadCut,
     stem: &Stem,
     head: &NormalHead,
     config: &ModelConfig,
 ) -> Option<Fusion> {
-    let features = before.outlet_label(*before.output_outlets().ok()?.first()?)?;
-    let model = before;
+    let features = model.outlet_label(cut.input)?;
     let weights = graph_match::fusion::find(proto, model, x3, features)?;
     let fusion = Fusion::new(Arc::new(weights), config.input)?;
     let fits =
@@ -242,14 +250,21 @@ pub(super) fn with_head(
     })
 }
 
-/// The native normal head and the graphs before and after it, where all
-/// can be had, with the native keypoint and descriptor heads and lifting
-/// where `config` asks for them and they can be had too; `None` otherwise.
+/// The native normal head, where it sits, and what runs after it: the
+/// native keypoint and descriptor heads and lifting where `config` asks
+/// for them and they can be had, else tract's graph; `None` where the head
+/// cannot be had.
 fn split_head(
     proto: &pb::ModelProto,
     model: &InferenceModel,
     config: &ModelConfig,
-) -> Result<Option<(NormalHead, InferenceModel, AfterHead<InferenceModel>)>> {
+) -> Result<
+    Option<(
+        NormalHead,
+        graph_match::normal_head::HeadCut,
+        AfterHead<InferenceModel>,
+    )>,
+> {
     let Some((weights, cut)) = graph_match::normal_head::find(proto, model) else {
         return Ok(None);
     };
@@ -257,21 +272,17 @@ fn split_head(
     let Some(native) = NormalHead::new(Arc::new(weights), config.input) else {
         return Ok(None);
     };
-    let graphs = unwind_to_error("splitting the normal head", || {
-        graph_match::normal_head::split(model, cut, channels, config.input)
-    })?;
-    let Some((before, after)) = graphs else {
-        return Ok(None);
-    };
     let heads = match config.native_heads {
         true => split_heads(proto, model, cut, config)?,
         false => None,
     };
-    Ok(Some((
-        native,
-        before,
-        heads.unwrap_or(AfterHead::Tract(after)),
-    )))
+    if let Some(after) = heads {
+        return Ok(Some((native, cut, after)));
+    }
+    let after = unwind_to_error("splitting the normal head", || {
+        graph_match::normal_head::after(model, cut, channels, config.input)
+    })?;
+    Ok(after.map(|after| (native, cut, AfterHead::Tract(after))))
 }
 
 /// The native keypoint and descriptor heads and what runs after them (the

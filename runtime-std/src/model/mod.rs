@@ -392,7 +392,7 @@ impl Model {
     /// off. With the native heads and lifting too, tract runs no part of
     /// the network: it only parses the graph. Never for compiled models.
     pub fn native_fusion(&self) -> bool {
-        matches!(self.front, Front::Native(..))
+        matches!(self.front, Front::Native(_))
     }
 
     /// How long each part of the network took in the last run (all zero
@@ -443,16 +443,16 @@ impl Model {
                 parts.tract = t1.elapsed();
                 outputs?
             }
-            Front::Native(fusion, out) => {
+            Front::Native(fusion) => {
                 if !from_stem || input.len() != fusion.input_shape().iter().product::<usize>() {
                     return Err(Error::Inference(
                         "the native fusion reads the native stem's output".into(),
                     ));
                 }
-                fusion.run(input, out, pool);
+                let features =
+                    head::filled(&fusion.output_shape(), |out| fusion.run(input, out, pool))?;
                 parts.fusion = t1.elapsed();
-                let tensor = Tensor::from_shape(&fusion.output_shape(), out).map_err(inference)?;
-                std::iter::once(tensor.into_tvalue()).collect()
+                std::iter::once(features).collect()
             }
         };
         let outputs = match &mut self.head {
@@ -471,8 +471,8 @@ impl Model {
 enum Front {
     /// tract's plan and its run state.
     Tract(Arc<TypedRunnableModel>, TypedSimpleState),
-    /// The native fusion and its output buffer.
-    Native(Box<fusion::Fusion>, Vec<f32>),
+    /// The native fusion.
+    Native(Box<fusion::Fusion>),
 }
 
 impl Front {
@@ -482,19 +482,14 @@ impl Front {
                 let state = plan.spawn().map_err(invalid)?;
                 Self::Tract(plan, state)
             }
-            load::Front::Native(fusion) => {
-                let out = vec![0.0; fusion.output_shape().iter().product()];
-                Self::Native(fusion, out)
-            }
+            load::Front::Native(fusion) => Self::Native(fusion),
         })
     }
 
     fn fork(&self) -> Result<Self> {
         Ok(match self {
             Self::Tract(plan, _) => Self::Tract(Arc::clone(plan), plan.spawn().map_err(invalid)?),
-            Self::Native(fusion, out) => {
-                Self::Native(Box::new(fusion.fork()), vec![0.0; out.len()])
-            }
+            Self::Native(fusion) => Self::Native(Box::new(fusion.fork())),
         })
     }
 }

@@ -17,7 +17,7 @@ use tract_onnx::prelude::{Datum, InferenceFact, InferenceModel, OutletId, TractR
 use super::conv_node::conv3x3;
 use crate::model::{DESCRIPTORS_NAME, LOGITS_NAME};
 use crate::native::conv3x3::Activation;
-use crate::native::conv_heads::{Chain, HeadsWeights, Layer, IDENTITY};
+use crate::native::conv_heads::{Chain, HeadsWeights, Layer};
 
 /// Scope of the keypoint head's nodes in the exported graph.
 const KEYPOINT_SCOPE: &str = "/keypoint_head/";
@@ -104,7 +104,7 @@ impl<'a> Context<'a> {
                     rest = tail;
                     Activation::RELU
                 }
-                _ => IDENTITY,
+                _ => Activation::IDENTITY,
             };
             layers.push(Layer { conv, act });
         }

@@ -130,7 +130,7 @@ pub(crate) fn fingerprint(
 }
 
 /// The bytes of an attribute, tensors included.
-pub(crate) fn attribute_bytes(a: &pb::AttributeProto) -> Vec<u8> {
+fn attribute_bytes(a: &pb::AttributeProto) -> Vec<u8> {
     let mut out = format!("{} {} {} {} ", a.name, a.r#type, a.f.to_bits(), a.i).into_bytes();
     out.extend_from_slice(&a.s);
     for v in &a.ints {
@@ -149,7 +149,7 @@ pub(crate) fn attribute_bytes(a: &pb::AttributeProto) -> Vec<u8> {
 }
 
 /// A tensor's type and shape, and its values when `values`.
-pub(crate) fn tensor_bytes(t: &pb::TensorProto, values: bool) -> Vec<u8> {
+fn tensor_bytes(t: &pb::TensorProto, values: bool) -> Vec<u8> {
     let mut out = format!("tensor {} {:?} ", t.data_type, t.dims).into_bytes();
     if values {
         out.extend_from_slice(&t.raw_data);

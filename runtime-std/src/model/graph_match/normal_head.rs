@@ -258,9 +258,27 @@ pub(crate) fn split(
     channels: usize,
     input: GridSize,
 ) -> TractResult<Option<(InferenceModel, InferenceModel)>> {
+    let Some(after) = after(model, cut, channels, input)? else {
+        return Ok(None);
+    };
+    Ok(Some((before(model, cut)?, after)))
+}
+
+/// The graph up to the head's input.
+pub(crate) fn before(model: &InferenceModel, cut: HeadCut) -> TractResult<InferenceModel> {
     let mut before = model.clone();
     before.select_output_outlets(&[cut.input])?;
-    let before = before.into_compact()?;
+    before.into_compact()
+}
+
+/// The graph from the head's input and output on (its other outputs), for
+/// `input`; `None` when it would still need the graph's own input.
+pub(crate) fn after(
+    model: &InferenceModel,
+    cut: HeadCut,
+    channels: usize,
+    input: GridSize,
+) -> TractResult<Option<InferenceModel>> {
     let mut after = model.clone();
     let outputs: Vec<OutletId> = after
         .output_outlets()?
@@ -280,7 +298,7 @@ pub(crate) fn split(
         .filter(|n| n.inputs.is_empty() && n.op.name() == "Source")
         .count()
         > 2;
-    Ok((!reads_the_input).then_some((before, after)))
+    Ok((!reads_the_input).then_some(after))
 }
 
 /// The hex digest of the graph's head region, if it has one: what

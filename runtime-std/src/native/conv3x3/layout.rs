@@ -192,6 +192,9 @@ impl Activation {
     /// `max(v, 0)`.
     pub const RELU: Self = Self { slope: 0.0 };
 
+    /// `max(v, 1 v) = v`: a convolution with no activation after it.
+    pub const IDENTITY: Self = Self { slope: 1.0 };
+
     /// A LeakyReLU; `None` outside `[0, 1]`, where `max(v, slope v)` is not one.
     pub fn leaky(slope: f32) -> Option<Self> {
         (0.0..=1.0).contains(&slope).then_some(Self { slope })

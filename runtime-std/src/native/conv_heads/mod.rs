@@ -30,7 +30,7 @@ use liftfeat_core::CELL;
 use rayon::ThreadPool;
 
 use super::conv3x3::{copy_in, copy_out, split_rows, zero_extra_columns, Isa, Layout, Pass, PAIR};
-pub(crate) use weights::{Chain, HeadsWeights, Layer, IDENTITY};
+pub(crate) use weights::{Chain, HeadsWeights, Layer};
 
 /// The two heads with their buffers, for one input size.
 #[derive(Debug)]

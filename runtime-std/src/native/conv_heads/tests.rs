@@ -6,7 +6,7 @@ use std::sync::Arc;
 use liftfeat_core::view::GridSize;
 use liftfeat_core::CELL;
 
-use super::{Chain, ConvHeads, HeadsWeights, Layer, IDENTITY};
+use super::{Chain, ConvHeads, HeadsWeights, Layer};
 use crate::native::conv3x3::tests::{families, noise, pool, random_conv, worst_diff};
 use crate::native::conv3x3::{Activation, PackedConv};
 
@@ -55,7 +55,7 @@ fn random_chain(channels: &[usize], seed: &mut u32) -> Chain {
         .map(|(i, w)| Layer {
             conv: random_conv(w[0], w[1], seed),
             act: if i == last {
-                IDENTITY
+                Activation::IDENTITY
             } else {
                 Activation::RELU
             },
@@ -145,7 +145,7 @@ fn chains_whose_channels_do_not_follow_on_are_refused() {
     };
     let b = Layer {
         conv: random_conv(5, 2, &mut seed),
-        act: IDENTITY,
+        act: Activation::IDENTITY,
     };
     assert!(Chain::new(vec![a, b]).is_none());
     assert!(Chain::new(Vec::new()).is_none());

@@ -4,15 +4,12 @@
 
 use crate::native::conv3x3::{Activation, PackedConv};
 
-/// `max(v, 1 v) = v`: a convolution with no activation after it.
-pub(crate) const IDENTITY: Activation = Activation { slope: 1.0 };
-
 /// One convolution of a head and the activation after it.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Layer {
     /// The convolution, batch norm folded in.
     pub conv: PackedConv,
-    /// ReLU, or [`IDENTITY`] where the graph has none.
+    /// ReLU, or [`Activation::IDENTITY`] where the graph has none.
     pub act: Activation,
 }
 

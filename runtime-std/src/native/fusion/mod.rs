@@ -33,6 +33,7 @@ use super::conv3x3::{
     copy_in, copy_out, split_rows, zero_extra_columns, Activation, Isa, Layout, PackedConv, Pass,
     PAIR,
 };
+use super::shared::Shared;
 use super::upsample::{upsample, FACTOR};
 pub(crate) use weights::{
     FusionWeights, CONV4A, CONV4B, CONV5A, CONV5B, CONVS, FUSION34, FUSION45, UP4, UP5,
@@ -40,9 +41,6 @@ pub(crate) use weights::{
 
 /// Levels the fusion works at: 1/8, 1/16 and 1/32 of the input.
 const LEVELS: usize = 3;
-
-/// `max(v, 1 v) = v`: the fusion convolutions have no activation.
-const IDENTITY: Activation = Activation { slope: 1.0 };
 
 /// The fusion with its maps, for one input size.
 #[derive(Debug)]
@@ -94,20 +92,9 @@ struct Maps {
     x4: Vec<f32>,
     /// That upsampled.
     up4: Vec<f32>,
-    /// conv_fusion34's output, where the 1/8 map is computed wider.
+    /// conv_fusion34's output where the 1/8 map is computed wider (empty
+    /// otherwise: it then writes the caller's buffer).
     out: Vec<f32>,
-}
-
-/// A pointer the workers of one upsampling write disjoint rows through.
-#[derive(Clone, Copy)]
-struct Rows(*mut f32);
-// SAFETY: each worker writes the output rows of its own source rows.
-unsafe impl Sync for Rows {}
-impl Rows {
-    /// The pointer (a method, so that closures capture the whole value).
-    fn get(self) -> *mut f32 {
-        self.0
-    }
 }
 
 impl Fusion {
@@ -144,7 +131,10 @@ impl Fusion {
             up5: zeros(g.at(1, c(UP5).inputs)),
             x4: zeros(g.at(1, c(FUSION45).outputs)),
             up4: zeros(g.at(0, c(UP4).inputs)),
-            out: zeros(g.at(0, c(FUSION34).outputs)),
+            out: match tiles[0].1 == grids[0].width {
+                true => Vec::new(),
+                false => zeros(g.at(0, c(FUSION34).outputs)),
+            },
         };
         Some(Self {
             weights,
@@ -260,7 +250,8 @@ impl Fusion {
         // upsample5, into the next channels; conv_fusion45.
         let up = |src: &[f32], sl: Layout, sw: usize, dst: &mut [f32], dl: Layout, dw: usize| {
             let (sl, dl) = (Layout { width: sw, ..sl }, Layout { width: dw, ..dl });
-            let at = Rows(dst.as_mut_ptr());
+            // Each worker writes the output rows of its own source rows.
+            let at = Shared(dst.as_mut_ptr());
             split_rows(sl.height, pool, |rows: Range<usize>| {
                 // SAFETY: `dst` holds `dl`, twice `sl`'s size; each worker
                 // writes the output rows of its own source rows.
@@ -283,7 +274,7 @@ impl Fusion {
             c(FUSION45),
             (&m.cat45, &cat45),
             (&mut m.x4, &x4, 0),
-            IDENTITY,
+            Activation::IDENTITY,
             false,
             pool,
         );
@@ -306,7 +297,7 @@ impl Fusion {
                 c(FUSION34),
                 (&m.cat34, &cat34),
                 (out, &dense, 0),
-                IDENTITY,
+                Activation::IDENTITY,
                 false,
                 pool,
             );
@@ -316,7 +307,7 @@ impl Fusion {
                 c(FUSION34),
                 (&m.cat34, &cat34),
                 (&mut m.out, &fused, 0),
-                IDENTITY,
+                Activation::IDENTITY,
                 false,
                 pool,
             );

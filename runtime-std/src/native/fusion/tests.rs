@@ -75,7 +75,7 @@ fn upsampled(map: &[f32], c: usize, h: usize, w: usize) -> Vec<f32> {
 fn plain(w: &FusionWeights, x3: &[f32], g8: GridSize) -> Vec<f32> {
     let (h8, w8, h16, w16) = (g8.height, g8.width, g8.height / 2, g8.width / 2);
     let relu = Activation::RELU;
-    let none = Activation::leaky(1.0).expect("identity");
+    let none = Activation::IDENTITY;
     let c = &w.convs;
     let a4 = direct(x3, &c[0], relu, h8, w8);
     let x4 = pooled(&direct(&a4, &c[1], relu, h8, w8), c[1].outputs, h8, w8);

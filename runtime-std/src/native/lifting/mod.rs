@@ -33,6 +33,7 @@ use liftfeat_core::{CELL, NORMAL_CHANNELS};
 use rayon::ThreadPool;
 
 use super::conv3x3::{split_rows, Isa};
+use super::shared::Shared;
 use linear::{linear, Linear, Rows, Store};
 pub(crate) use weights::{Attention, LiftingWeights, DENC, NENC};
 
@@ -166,7 +167,7 @@ impl Lifting {
         let (raw_at, normals_at, out_at) = (
             Shared(raw.as_ptr()),
             Shared(normals.as_ptr()),
-            SharedMut(out.as_mut_ptr()),
+            Shared(out.as_mut_ptr()),
         );
         // SAFETY (every phase): each chunk touches only its own cells'
         // rows and its own partial sums; the buffers hold `cells` rows of
@@ -179,7 +180,6 @@ impl Lifting {
             }
         });
         let mut g = vec![0.0; dim];
-        let layers = phase.w.layers.len();
         for (l, layer) in phase.w.layers.iter().enumerate() {
             let m =
                 self.partial[0]
@@ -202,42 +202,18 @@ impl Lifting {
             }
             g.iter_mut().zip(&sum).for_each(|(g, s)| *g /= s);
             let next = phase.w.layers.get(l + 1);
-            let last = l + 1 == layers;
+            // The next layer's keys, or after the last layer the output.
             each_chunk(&|chunk, rows| unsafe {
                 phase.attend(layer, &g, rows.clone());
                 match next {
                     Some(next) => phase.keys(next, chunk, rows),
-                    None if last => phase.normalise(out_at.get(), rows),
-                    None => {}
+                    None => phase.normalise(out_at.get(), rows),
                 }
             });
         }
-        if layers == 0 {
+        if phase.w.layers.is_empty() {
             each_chunk(&|_, rows| unsafe { phase.normalise(out_at.get(), rows) });
         }
-    }
-}
-
-/// A read-only pointer the workers share.
-#[derive(Clone, Copy)]
-struct Shared(*const f32);
-// SAFETY: only read during the phases.
-unsafe impl Sync for Shared {}
-impl Shared {
-    /// The pointer (a method, so that closures capture the whole value).
-    fn get(self) -> *const f32 {
-        self.0
-    }
-}
-/// A pointer the workers write disjoint parts of.
-#[derive(Clone, Copy)]
-struct SharedMut(*mut f32);
-// SAFETY: each worker writes its own cells.
-unsafe impl Sync for SharedMut {}
-impl SharedMut {
-    /// The pointer (a method, so that closures capture the whole value).
-    fn get(self) -> *mut f32 {
-        self.0
     }
 }
 

@@ -34,6 +34,7 @@ use liftfeat_core::{CELL, NORMAL_CHANNELS};
 use rayon::ThreadPool;
 
 use super::conv3x3::{split_rows, Isa, Layout, PackedConv, Pass, BORDER, PAIR};
+use super::shared::Shared;
 use super::upsample::upsample;
 pub(crate) use file::{from_bytes, to_bytes};
 pub(crate) use weights::{input_shape, output_shape, HeadWeights, LAYERS};
@@ -309,13 +310,6 @@ fn zero_row(band: &mut [f32], layout: &Layout, y: isize) {
     }
 }
 
-/// A value the threads of one phase share, pointing at buffers they
-/// touch disjoint parts of.
-#[derive(Clone, Copy)]
-struct Shared<T>(T);
-// SAFETY: see `Step`, and `normalise`.
-unsafe impl<T> Sync for Shared<T> {}
-
 /// Pixels of the normal map per normalisation task.
 const PIXELS_PER_TASK: usize = 4096;
 
@@ -332,7 +326,7 @@ fn normalise(normals: &mut [f32], epsilon: f32, pool: Option<&ThreadPool>) {
             // SAFETY: `i < plane`; this thread alone touches pixels
             // `start..end` of each channel.
             unsafe {
-                let at = |c: usize| p.0.add(c * plane + i);
+                let at = |c: usize| p.get().add(c * plane + i);
                 let mut sum = 0.0;
                 for c in 0..NORMAL_CHANNELS {
                     sum += *at(c) * *at(c);
